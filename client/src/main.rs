@@ -1,0 +1,60 @@
+//! `grainflow`: run, validate and estimate scenes locally.
+
+mod local;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "grainflow",
+    version,
+    about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene locally and write its results into DIR.
+    Run {
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Solver threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a scene value: key.path=value (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Print the manifest as JSON when done.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check a scene file and print every problem found.
+    Validate {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            scene,
+            out,
+            threads,
+            set,
+            json,
+        } => local::run(&scene, &out, threads, &set, json),
+        Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
+    }
+}

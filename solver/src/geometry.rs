@@ -1,0 +1,403 @@
+//! Discretisation of a scene's geometry on the particle lattice: solids (walls, gates)
+//! into wall and ghost particles, blocks into material particles.
+//!
+//! Lattice points sit at `domain.min + (i + ½, j + ½) l`, so a wall surface placed on a
+//! lattice line lies half a spacing from both its wall particles and the first material
+//! particles.
+
+use crate::scene::{Block, Scene, Side};
+use std::collections::HashMap;
+
+/// The solid region of a scene: the union of its walls, each a box or a thick polyline.
+pub struct Solid {
+    shapes: Vec<Shape>,
+    /// Spacing l, m.
+    spacing_m: f64,
+}
+
+enum ShapeKind {
+    Rect {
+        min: [f64; 2],
+        max: [f64; 2],
+    },
+    /// Segment from `a` along unit `tangent` for `length`, solid towards `normal`.
+    Band {
+        a: [f64; 2],
+        tangent: [f64; 2],
+        normal: [f64; 2],
+        length: f64,
+        thickness: f64,
+    },
+}
+
+struct Shape {
+    wall: usize,
+    is_gate: bool,
+    kind: ShapeKind,
+}
+
+impl Shape {
+    /// Depth of `p` inside the shape (distance to its surface), or None outside.
+    fn depth(&self, p: [f64; 2]) -> Option<f64> {
+        match &self.kind {
+            ShapeKind::Rect { min, max } => {
+                if p[0] >= min[0] && p[0] <= max[0] && p[1] >= min[1] && p[1] <= max[1] {
+                    let d = (p[0] - min[0])
+                        .min(max[0] - p[0])
+                        .min(p[1] - min[1])
+                        .min(max[1] - p[1]);
+                    Some(d)
+                } else {
+                    None
+                }
+            }
+            ShapeKind::Band {
+                a,
+                tangent,
+                normal,
+                length,
+                thickness,
+            } => {
+                let r = [p[0] - a[0], p[1] - a[1]];
+                let s = r[0] * tangent[0] + r[1] * tangent[1];
+                let h = r[0] * normal[0] + r[1] * normal[1];
+                if s >= -thickness && s <= length + thickness && h >= 0.0 && h <= *thickness {
+                    Some(h)
+                } else {
+                    None
+                }
+            }
+        }
+    }
+}
+
+impl Solid {
+    pub fn new(scene: &Scene) -> Self {
+        let l = scene.numerics.particle_spacing_m;
+        let thickness = (scene.numerics.support_ratio.ceil() + 2.0) * l;
+        let mut shapes = Vec::new();
+        for (i, w) in scene.walls.iter().enumerate() {
+            let is_gate = w.remove_at_s.is_some();
+            if let Some(r) = &w.rect {
+                shapes.push(Shape {
+                    wall: i,
+                    is_gate,
+                    kind: ShapeKind::Rect {
+                        min: r.min_m,
+                        max: r.max_m,
+                    },
+                });
+            }
+            if let Some(line) = &w.polyline {
+                for pair in line.windows(2) {
+                    let (a, b) = (pair[0], pair[1]);
+                    let length = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                    if length <= 0.0 {
+                        continue;
+                    }
+                    let tangent = [(b[0] - a[0]) / length, (b[1] - a[1]) / length];
+                    let right = [tangent[1], -tangent[0]];
+                    let normal = match w.solid_side {
+                        Side::Right => right,
+                        Side::Left => [-right[0], -right[1]],
+                    };
+                    shapes.push(Shape {
+                        wall: i,
+                        is_gate,
+                        kind: ShapeKind::Band {
+                            a,
+                            tangent,
+                            normal,
+                            length,
+                            thickness,
+                        },
+                    });
+                }
+            }
+        }
+        Self {
+            shapes,
+            spacing_m: l,
+        }
+    }
+
+    /// The wall whose solid contains `p` (permanent walls win over gates).
+    pub fn wall_at(&self, p: [f64; 2]) -> Option<usize> {
+        let mut gate = None;
+        for s in &self.shapes {
+            if s.depth(p).is_some() {
+                if !s.is_gate {
+                    return Some(s.wall);
+                }
+                gate.get_or_insert(s.wall);
+            }
+        }
+        gate
+    }
+
+    /// The wall a material particle at `p` has crossed: deeper inside a solid than its
+    /// wall-particle layer (more than one spacing below the surface).
+    pub fn crossed_wall(&self, p: [f64; 2], active_gates: &[bool]) -> Option<usize> {
+        self.shapes
+            .iter()
+            .filter(|s| !s.is_gate || active_gates.get(s.wall).copied().unwrap_or(false))
+            .find(|s| s.depth(p).is_some_and(|d| d > self.spacing_m))
+            .map(|s| s.wall)
+    }
+
+    /// Bounding box of all shapes, m.
+    fn bounds(&self) -> Option<([f64; 2], [f64; 2])> {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for s in &self.shapes {
+            let corners: Vec<[f64; 2]> = match &s.kind {
+                ShapeKind::Rect { min, max } => vec![*min, *max],
+                ShapeKind::Band {
+                    a,
+                    tangent,
+                    normal,
+                    length,
+                    thickness,
+                } => {
+                    let mut v = Vec::new();
+                    for (ss, hh) in [
+                        (-thickness, 0.0),
+                        (-thickness, *thickness),
+                        (length + thickness, 0.0),
+                        (length + thickness, *thickness),
+                    ] {
+                        v.push([
+                            a[0] + ss * tangent[0] + hh * normal[0],
+                            a[1] + ss * tangent[1] + hh * normal[1],
+                        ]);
+                    }
+                    v
+                }
+            };
+            for c in corners {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(c[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+            }
+        }
+        lo[0].is_finite().then_some((lo, hi))
+    }
+}
+
+/// What a discretised particle is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum ParticleKind {
+    /// Material (granular or fluid) particle.
+    Material = 0,
+    /// Wall particle: first solid layer, pressure from the equation of state.
+    Wall = 1,
+    /// Ghost particle: inner solid layers, copies its nearest wall particle.
+    Ghost = 2,
+}
+
+/// Particles of a scene as produced by discretisation, material first, then wall, then ghost.
+pub struct Discretised {
+    pub position: Vec<[f64; 2]>,
+    pub velocity: Vec<[f64; 2]>,
+    pub kind: Vec<ParticleKind>,
+    /// For solid particles: the index of the wall they belong to.
+    pub wall_of: Vec<u32>,
+    pub material_count: usize,
+    pub wall_count: usize,
+}
+
+fn lattice_index(min: f64, l: f64, x: f64) -> i64 {
+    ((x - min) / l - 0.5).round() as i64
+}
+
+fn lattice_coord(min: f64, l: f64, i: i64) -> f64 {
+    min + (i as f64 + 0.5) * l
+}
+
+fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let mut inside = false;
+    let mut j = poly.len() - 1;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[j]);
+        if (a[1] > p[1]) != (b[1] > p[1])
+            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
+        {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
+impl Block {
+    /// Bounding box of the block, m.
+    pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
+        if let Some(r) = &self.rect {
+            return (r.min_m, r.max_m);
+        }
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in self.polygon.iter().flatten() {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        (lo, hi)
+    }
+
+    fn contains(&self, p: [f64; 2]) -> bool {
+        if let Some(r) = &self.rect {
+            return p[0] > r.min_m[0]
+                && p[0] < r.max_m[0]
+                && p[1] > r.min_m[1]
+                && p[1] < r.max_m[1];
+        }
+        self.polygon
+            .as_ref()
+            .is_some_and(|poly| poly.len() >= 3 && point_in_polygon(p, poly))
+    }
+}
+
+/// Lattice points inside a block and inside the domain.
+pub fn lattice_points_in_block(scene: &Scene, block: &Block) -> Vec<[f64; 2]> {
+    let l = scene.numerics.particle_spacing_m;
+    let d = &scene.domain;
+    let (lo, hi) = block.bounds();
+    if !(lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite()) {
+        return Vec::new();
+    }
+    let (i0, i1) = (
+        lattice_index(d.min_m[0], l, lo[0]) - 1,
+        lattice_index(d.min_m[0], l, hi[0]) + 1,
+    );
+    let (j0, j1) = (
+        lattice_index(d.min_m[1], l, lo[1]) - 1,
+        lattice_index(d.min_m[1], l, hi[1]) + 1,
+    );
+    let mut points = Vec::new();
+    for j in j0..=j1 {
+        for i in i0..=i1 {
+            let p = [
+                lattice_coord(d.min_m[0], l, i),
+                lattice_coord(d.min_m[1], l, j),
+            ];
+            let inside_domain =
+                p[0] > d.min_m[0] && p[0] < d.max_m[0] && p[1] > d.min_m[1] && p[1] < d.max_m[1];
+            if inside_domain && block.contains(p) {
+                points.push(p);
+            }
+        }
+    }
+    points
+}
+
+/// Discretises a validated scene into particles.
+pub fn discretise(scene: &Scene) -> Discretised {
+    let l = scene.numerics.particle_spacing_m;
+    let d = &scene.domain;
+    let periodic = scene.physics.periodic_x;
+    let solid = Solid::new(scene);
+
+    let mut position = Vec::new();
+    let mut velocity = Vec::new();
+    for b in &scene.blocks {
+        for p in lattice_points_in_block(scene, b) {
+            if solid.wall_at(p).is_none() {
+                position.push(p);
+                velocity.push(b.velocity_m_s);
+            }
+        }
+    }
+    let material_count = position.len();
+    let mut kind = vec![ParticleKind::Material; material_count];
+    let mut wall_of = vec![u32::MAX; material_count];
+
+    let Some((lo, hi)) = solid.bounds() else {
+        return Discretised {
+            position,
+            velocity,
+            kind,
+            wall_of,
+            material_count,
+            wall_count: 0,
+        };
+    };
+    let nx_periodic = ((d.max_m[0] - d.min_m[0]) / l).round() as i64;
+    let (i0, i1) = if periodic {
+        (0, nx_periodic - 1)
+    } else {
+        (
+            lattice_index(d.min_m[0], l, lo[0]) - 1,
+            lattice_index(d.min_m[0], l, hi[0]) + 1,
+        )
+    };
+    let (j0, j1) = (
+        lattice_index(d.min_m[1], l, lo[1]) - 1,
+        lattice_index(d.min_m[1], l, hi[1]) + 1,
+    );
+    let wrap = |i: i64| {
+        if periodic {
+            i.rem_euclid(nx_periodic)
+        } else {
+            i
+        }
+    };
+    let mut cells: HashMap<(i64, i64), usize> = HashMap::new();
+    for j in j0..=j1 {
+        for i in i0..=i1 {
+            let p = [
+                lattice_coord(d.min_m[0], l, i),
+                lattice_coord(d.min_m[1], l, j),
+            ];
+            if let Some(w) = solid.wall_at(p) {
+                cells.insert((i, j), w);
+            }
+        }
+    }
+    let ghost_reach = scene.numerics.support_ratio + 1.0 + 1e-9;
+    let window = ghost_reach.ceil() as i64;
+    let mut walls: Vec<((i64, i64), usize)> = Vec::new();
+    let mut ghosts: Vec<((i64, i64), usize)> = Vec::new();
+    let mut sorted: Vec<_> = cells.iter().map(|(k, w)| (*k, *w)).collect();
+    sorted.sort_by_key(|((i, j), _)| (*j, *i));
+    for ((i, j), w) in sorted {
+        let mut nearest = f64::INFINITY;
+        for dj in -window..=window {
+            for di in -window..=window {
+                if !cells.contains_key(&(wrap(i + di), j + dj)) {
+                    nearest = nearest.min(((di * di + dj * dj) as f64).sqrt());
+                }
+            }
+        }
+        if nearest <= 1.5 {
+            walls.push(((i, j), w));
+        } else if nearest <= ghost_reach {
+            ghosts.push(((i, j), w));
+        }
+    }
+    let wall_count = walls.len();
+    for ((i, j), w) in walls.into_iter().chain(ghosts) {
+        position.push([
+            lattice_coord(d.min_m[0], l, i),
+            lattice_coord(d.min_m[1], l, j),
+        ]);
+        velocity.push([0.0, 0.0]);
+        kind.push(if kind.len() - material_count < wall_count {
+            ParticleKind::Wall
+        } else {
+            ParticleKind::Ghost
+        });
+        wall_of.push(w as u32);
+    }
+    Discretised {
+        position,
+        velocity,
+        kind,
+        wall_of,
+        material_count,
+        wall_count,
+    }
+}

@@ -1,0 +1,74 @@
+//! The MPS weight function w = (1 − r/re)³ and its lattice constants n0 and λ.
+
+/// Weight of a pair at distance `r` for support radius `re` (Eq. 7).
+#[inline(always)]
+pub fn weight(r: f64, re: f64) -> f64 {
+    if r < re {
+        let q = 1.0 - r / re;
+        q * q * q
+    } else {
+        0.0
+    }
+}
+
+/// Constants of the discrete operators, computed on the initial square lattice around a
+/// fully surrounded particle (MPS practice; NOTES.md, Eq. 11).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct LatticeConstants {
+    /// Spacing l, m.
+    pub spacing_m: f64,
+    /// Support radius re, m.
+    pub support_radius_m: f64,
+    /// Reference number density n0 (Eq. 10).
+    pub n0: f64,
+    /// λ of the Laplacian model (Eq. 11), m².
+    pub lambda_m2: f64,
+    /// Neighbours with non-zero weight of a lattice particle.
+    pub neighbour_count: usize,
+    /// Largest eigenvalue of the Laplacian model on the lattice (checkerboard mode), 1/m².
+    pub laplacian_max_eigenvalue: f64,
+}
+
+impl LatticeConstants {
+    pub fn new(spacing_m: f64, support_radius_m: f64) -> Self {
+        let reach = (support_radius_m / spacing_m).ceil() as i64 + 1;
+        let (mut n0, mut r2w, mut count, mut odd) = (0.0, 0.0, 0usize, 0.0);
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                if di == 0 && dj == 0 {
+                    continue;
+                }
+                let r = spacing_m * ((di * di + dj * dj) as f64).sqrt();
+                let w = weight(r, support_radius_m);
+                if w > 0.0 {
+                    n0 += w;
+                    r2w += r * r * w;
+                    count += 1;
+                    if (di + dj).rem_euclid(2) == 1 {
+                        odd += w;
+                    }
+                }
+            }
+        }
+        let lambda_m2 = r2w / n0;
+        let dim = 2.0;
+        Self {
+            spacing_m,
+            support_radius_m,
+            n0,
+            lambda_m2,
+            neighbour_count: count,
+            laplacian_max_eigenvalue: 2.0 * dim / (lambda_m2 * n0) * 2.0 * odd,
+        }
+    }
+
+    /// Coefficient 2D/(λ n0) of the Laplacian model (Eq. 9), 1/m².
+    pub fn laplacian_coefficient(&self) -> f64 {
+        4.0 / (self.lambda_m2 * self.n0)
+    }
+
+    /// Coefficient D/n0 of the gradient model (Eq. 8).
+    pub fn gradient_coefficient(&self) -> f64 {
+        2.0 / self.n0
+    }
+}

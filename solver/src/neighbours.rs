@@ -1,0 +1,179 @@
+//! Neighbour search: a cell grid of size re + skin with particles sorted by cell into
+//! contiguous ranges (the DualSPHysics layout), turned into one compressed neighbour
+//! list per step that every stage shares.
+
+use rayon::prelude::*;
+
+/// Particles per parallel work unit; fixed so that results never depend on thread count.
+pub const CHUNK: usize = 1024;
+
+/// Geometry of the periodic or bounded space particles live in.
+#[derive(Debug, Clone, Copy)]
+pub struct Space {
+    /// Periodic along x with this period, m.
+    pub period_x_m: Option<f64>,
+    pub min_m: [f64; 2],
+}
+
+impl Space {
+    /// Vector from `a` to `b`, with the minimum image along a periodic x.
+    #[inline(always)]
+    pub fn delta(&self, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+        let mut dx = b[0] - a[0];
+        if let Some(p) = self.period_x_m {
+            if dx > 0.5 * p {
+                dx -= p;
+            } else if dx < -0.5 * p {
+                dx += p;
+            }
+        }
+        [dx, b[1] - a[1]]
+    }
+}
+
+/// Neighbour lists of the particles `0..owners` (material and wall particles) in
+/// compressed-row form: neighbours of `i` are `index[start[i]..start[i + 1]]`.
+#[derive(Debug, Default)]
+pub struct NeighbourList {
+    pub start: Vec<usize>,
+    pub index: Vec<u32>,
+    /// Search radius the list was built with (re + skin), m.
+    pub radius_m: f64,
+    // Scratch of the cell sort, kept to avoid allocating every step.
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    sorted: Vec<u32>,
+    chunks: Vec<(Vec<usize>, Vec<u32>)>,
+}
+
+impl NeighbourList {
+    pub fn neighbours(&self, i: usize) -> &[u32] {
+        &self.index[self.start[i]..self.start[i + 1]]
+    }
+
+    /// Mean neighbour count per owner particle.
+    pub fn mean_count(&self) -> f64 {
+        let owners = self.start.len().saturating_sub(1);
+        if owners == 0 {
+            0.0
+        } else {
+            self.index.len() as f64 / owners as f64
+        }
+    }
+
+    /// Rebuilds the lists for owners `0..owners` against all `position`s.
+    pub fn build(&mut self, position: &[[f64; 2]], owners: usize, radius_m: f64, space: Space) {
+        self.radius_m = radius_m;
+        let n = position.len();
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in position {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let (nx, cell_x, origin_x) = match space.period_x_m {
+            Some(period) => {
+                let nx = ((period / radius_m).floor() as usize).max(1);
+                (nx, period / nx as f64, space.min_m[0])
+            }
+            None => {
+                let nx = (((hi[0] - lo[0]) / radius_m).floor() as usize + 1).max(1);
+                (nx, radius_m, lo[0])
+            }
+        };
+        let ny = (((hi[1] - lo[1]) / radius_m).floor() as usize + 1).max(1);
+        let cell_y = radius_m;
+        let origin_y = lo[1];
+        let cell_coords = |p: [f64; 2]| -> (usize, usize) {
+            let cx = (((p[0] - origin_x) / cell_x).floor() as i64).clamp(0, nx as i64 - 1) as usize;
+            let cy = (((p[1] - origin_y) / cell_y).floor() as i64).clamp(0, ny as i64 - 1) as usize;
+            (cx, cy)
+        };
+        // Counting sort of particles by cell, stable in particle index.
+        self.cell_of.clear();
+        self.cell_of.par_extend(position.par_iter().map(|p| {
+            let (cx, cy) = cell_coords(*p);
+            (cy * nx + cx) as u32
+        }));
+        self.cell_start.clear();
+        self.cell_start.resize(nx * ny + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..nx * ny {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(n, 0);
+        let mut fill = self.cell_start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+
+        let r2 = radius_m * radius_m;
+        let periodic = space.period_x_m.is_some();
+        let cell_start = &self.cell_start;
+        let sorted = &self.sorted;
+        let cell_of = &self.cell_of;
+        let mut chunks = std::mem::take(&mut self.chunks);
+        let chunk_count = owners.div_ceil(CHUNK);
+        chunks.resize_with(chunk_count, Default::default);
+        chunks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(ci, (counts, list))| {
+                counts.clear();
+                list.clear();
+                for i in ci * CHUNK..((ci + 1) * CHUNK).min(owners) {
+                    let before = list.len();
+                    let c = cell_of[i] as usize;
+                    let (cx, cy) = ((c % nx) as i64, (c / nx) as i64);
+                    let pi = position[i];
+                    for dy in -1..=1i64 {
+                        let y = cy + dy;
+                        if y < 0 || y >= ny as i64 {
+                            continue;
+                        }
+                        for dx in -1..=1i64 {
+                            let mut x = cx + dx;
+                            // Validation keeps periodic domains at least 3 cells wide, so the
+                            // wrapped cells are distinct.
+                            if periodic {
+                                x = x.rem_euclid(nx as i64);
+                            } else if x < 0 || x >= nx as i64 {
+                                continue;
+                            }
+                            let cell = (y as usize) * nx + x as usize;
+                            for &j in
+                                &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize]
+                            {
+                                if j as usize == i {
+                                    continue;
+                                }
+                                let d = space.delta(pi, position[j as usize]);
+                                if d[0] * d[0] + d[1] * d[1] < r2 {
+                                    list.push(j);
+                                }
+                            }
+                        }
+                    }
+                    counts.push(list.len() - before);
+                }
+            });
+        self.start.clear();
+        self.start.reserve(owners + 1);
+        self.start.push(0);
+        self.index.clear();
+        for (counts, list) in &chunks {
+            for c in counts {
+                let last = *self.start.last().unwrap();
+                self.start.push(last + c);
+            }
+            self.index.extend_from_slice(list);
+        }
+        self.chunks = chunks;
+    }
+}

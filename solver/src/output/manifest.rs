@@ -1,0 +1,143 @@
+//! `manifest.json`: what ran, what it cost, how accurate it is, and how it ended.
+
+use crate::guards::GuardTrip;
+use crate::kernel::LatticeConstants;
+use crate::pipeline::{RunStatistics, StageTime};
+use serde::{Deserialize, Serialize};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    Succeeded,
+    Failed,
+    Cancelled,
+}
+
+/// Particle counts by kind.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct ParticleCounts {
+    pub material: usize,
+    pub wall: usize,
+    pub ghost: usize,
+}
+
+/// Accuracy indicators a user of a single run can read.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct Accuracy {
+    /// Largest |n*/n0 − 1| of interior material particles (weakly-compressible error).
+    pub max_density_deviation: f64,
+    /// Largest compression n*/n0 − 1.
+    pub max_compression: f64,
+    /// Kinetic energy at the end, J/m.
+    pub final_kinetic_energy_j_per_m: f64,
+    /// Kinetic energy at the start, J/m.
+    pub initial_kinetic_energy_j_per_m: f64,
+    /// Work done by gravity over the run (potential energy released), J/m.
+    pub gravity_work_j_per_m: f64,
+    /// (E_kin(end) − E_kin(0)) / gravity work; ≤ 1 when the material dissipates, as it must.
+    pub energy_ratio: Option<f64>,
+    /// Largest speed seen, m/s.
+    pub max_speed_m_s: f64,
+    /// Largest speed at the end, m/s (a deposit at rest has ≈ 0).
+    pub final_max_speed_m_s: f64,
+    /// Largest particle acceleration of the last step over |g| (0 at a steady state).
+    pub steady_state_residual: Option<f64>,
+    /// Steps whose implicit viscous solve hit its iteration cap.
+    pub viscous_unconverged_steps: u64,
+}
+
+/// Cost figures.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct Cost {
+    pub wall_time_s: f64,
+    pub threads: usize,
+    pub steps: u64,
+    pub particle_steps: u64,
+    pub particle_steps_per_second: f64,
+    pub stages: Vec<StageTimeRecord>,
+    /// Wall time of snapshot and probe output, s.
+    pub output_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct StageTimeRecord {
+    pub name: String,
+    pub seconds: f64,
+    pub calls: u64,
+}
+
+impl From<StageTime> for StageTimeRecord {
+    fn from(t: StageTime) -> Self {
+        Self {
+            name: t.name,
+            seconds: t.seconds,
+            calls: t.calls,
+        }
+    }
+}
+
+/// The whole manifest.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub status: RunStatus,
+    /// Diagnosis of a failed run (the guard that stopped it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diagnosis: Option<GuardTrip>,
+    /// Human-readable one-line summary of how the run ended.
+    pub message: String,
+    pub solver_version: String,
+    pub scene_name: String,
+    pub scene_sha256: String,
+    pub scene: serde_json::Value,
+    /// Stages that ran, in pipeline order.
+    pub stages: Vec<String>,
+    pub particles: ParticleCounts,
+    #[serde(skip_deserializing, default = "no_lattice")]
+    pub lattice: Option<LatticeConstants>,
+    pub end_time_s: f64,
+    pub simulated_time_s: f64,
+    pub statistics: RunStatisticsRecord,
+    pub accuracy: Accuracy,
+    pub cost: Cost,
+    /// Snapshot files relative to the output directory.
+    pub snapshots: Vec<String>,
+    /// Probe files relative to the output directory.
+    pub probes: Vec<String>,
+    pub started_unix_s: f64,
+    pub finished_unix_s: f64,
+}
+
+fn no_lattice() -> Option<LatticeConstants> {
+    None
+}
+
+/// Time-step and solver statistics as stored.
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+pub struct RunStatisticsRecord {
+    pub dt_min_s: f64,
+    pub dt_max_s: f64,
+    pub dt_mean_s: f64,
+    pub dt_limits: std::collections::BTreeMap<String, u64>,
+    pub viscous_iterations_total: u64,
+    pub viscous_iterations_max: u32,
+    pub viscous_substeps_total: u64,
+    pub neighbour_rebuilds: u64,
+    pub mean_neighbours: f64,
+}
+
+impl From<&RunStatistics> for RunStatisticsRecord {
+    fn from(s: &RunStatistics) -> Self {
+        Self {
+            dt_min_s: if s.steps > 0 { s.dt_min_s } else { 0.0 },
+            dt_max_s: s.dt_max_s,
+            dt_mean_s: s.dt_mean_s,
+            dt_limits: s.dt_limits.clone(),
+            viscous_iterations_total: s.viscous_iterations_total,
+            viscous_iterations_max: s.viscous_iterations_max,
+            viscous_substeps_total: s.viscous_substeps_total,
+            neighbour_rebuilds: s.neighbour_rebuilds,
+            mean_neighbours: s.mean_neighbours,
+        }
+    }
+}

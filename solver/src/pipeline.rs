@@ -1,0 +1,768 @@
+//! The simulation: a pipeline assembled from the scene's named physics, holding only the
+//! stages the scene calls for, and the step that reads like the algorithm:
+//! neighbours → rheology → time step → gravity + viscous predictor → number density →
+//! equation of state (free surface, noise control) → pressure corrector → integrate → guards.
+
+use crate::geometry::{Solid, discretise};
+use crate::guards::GuardTrip;
+use crate::kernel::LatticeConstants;
+use crate::neighbours::{NeighbourList, Space};
+use crate::reduce;
+use crate::scene::{NoiseControl, RheologyKind, Scene, ViscousSolver};
+use crate::stages::viscous::{Viscous, ViscousReport, explicit_limit};
+use crate::stages::{
+    StageContext, copy_to_ghosts, mu_i, number_density, pressure, pressure_gradient, strain_rate,
+};
+use crate::state::State;
+use crate::timestep::{self, StepLimit};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+/// Skin added to the neighbour radius so one list serves the predicted positions too, in l.
+pub const SKIN_SPACINGS: f64 = 0.25;
+
+/// Wall time spent in one stage.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct StageTime {
+    pub name: String,
+    pub seconds: f64,
+    pub calls: u64,
+}
+
+/// Running statistics of a simulation, for the manifest.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunStatistics {
+    pub steps: u64,
+    pub dt_min_s: f64,
+    pub dt_max_s: f64,
+    pub dt_mean_s: f64,
+    /// How many steps each limit bound Δt.
+    pub dt_limits: BTreeMap<String, u64>,
+    /// Largest interior compression n*/n0 − 1 of material particles seen.
+    pub max_compression: f64,
+    /// Largest |n*/n0 − 1| of interior (not free-surface) material particles seen.
+    pub max_density_deviation: f64,
+    pub max_speed_m_s: f64,
+    pub viscous_iterations_total: u64,
+    pub viscous_iterations_max: u32,
+    pub viscous_substeps_total: u64,
+    pub viscous_unconverged_steps: u64,
+    /// Steps whose predicted motion outgrew the skin, forcing a second neighbour build.
+    pub neighbour_rebuilds: u64,
+    /// Mean neighbours per particle with a list (material and wall).
+    pub mean_neighbours: f64,
+    /// Σ over steps of the material particle count.
+    pub particle_steps: u64,
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy)]
+pub struct StepReport {
+    pub dt_s: f64,
+    pub limit: StepLimit,
+    pub viscous: Option<ViscousReport>,
+    pub max_speed_m_s: f64,
+    pub kinetic_energy_j_per_m: f64,
+}
+
+enum Rheology {
+    MuI(crate::scene::MuIParams),
+    Newtonian,
+}
+
+/// A scene being simulated.
+pub struct Simulation {
+    pub scene: Scene,
+    pub state: State,
+    pub lattice: LatticeConstants,
+    pub stats: RunStatistics,
+    /// Work done by gravity on the material since t = 0, J per metre of depth.
+    pub gravity_work_j_per_m: f64,
+    /// Kinetic energy at t = 0, J/m.
+    pub initial_kinetic_energy_j_per_m: f64,
+    pub last_kinetic_energy_j_per_m: f64,
+    space: Space,
+    solid: Solid,
+    neighbours: NeighbourList,
+    gravity: Option<[f64; 2]>,
+    rheology: Option<Rheology>,
+    viscous: Option<Viscous>,
+    free_surface_beta: Option<f64>,
+    smoothing_blend: Option<f64>,
+    gates: Vec<(f64, usize)>,
+    active_gates: Vec<bool>,
+    timers: Vec<StageTime>,
+    position_star: Vec<[f64; 2]>,
+    velocity_star: Vec<[f64; 2]>,
+    last_max_acceleration: f64,
+    particle_mass_kg_per_m: f64,
+}
+
+// Stage timer slots, in pipeline order.
+const T_NEIGHBOURS: usize = 0;
+const T_STRAIN: usize = 1;
+const T_RHEOLOGY: usize = 2;
+const T_VISCOUS: usize = 3;
+const T_DENSITY: usize = 4;
+const T_EOS: usize = 5;
+const T_FREE: usize = 6;
+const T_SMOOTH: usize = 7;
+const T_GRADIENT: usize = 8;
+const T_INTEGRATE: usize = 9;
+const T_GUARDS: usize = 10;
+
+impl Simulation {
+    /// Builds particles and the pipeline of a validated scene.
+    pub fn new(scene: &Scene) -> Self {
+        let l = scene.numerics.particle_spacing_m;
+        let lattice = LatticeConstants::new(l, scene.support_radius_m());
+        let mut state = State::from_discretised(discretise(scene), l);
+        let n = state.len();
+        let gravity = scene
+            .physics
+            .gravity
+            .as_ref()
+            .map(|_| scene.gravity_vector());
+        let rheology = match scene.physics.rheology {
+            RheologyKind::MuI => Some(Rheology::MuI(scene.mu_i.clone().expect("validated"))),
+            RheologyKind::Newtonian => Some(Rheology::Newtonian),
+            RheologyKind::None => None,
+        };
+        match &rheology {
+            Some(Rheology::MuI(_)) => {
+                state.viscosity = vec![0.0; n];
+                state.strain_rate = vec![0.0; n];
+                state.inertial_number = vec![0.0; n];
+                state.friction = vec![0.0; n];
+            }
+            Some(Rheology::Newtonian) => {
+                state.viscosity =
+                    vec![scene.newtonian.as_ref().expect("validated").viscosity_pa_s; n];
+            }
+            None => {}
+        }
+        let free_surface_beta = scene
+            .physics
+            .free_surface
+            .then_some(scene.numerics.free_surface_beta);
+        if free_surface_beta.is_some() {
+            state.free_surface = vec![false; state.material_count];
+        }
+        let smoothing_blend = match scene.physics.noise_control {
+            NoiseControl::PressureSmoothing => {
+                Some(scene.pressure_smoothing.as_ref().map_or(0.5, |p| p.blend))
+            }
+            NoiseControl::None => None,
+        };
+        let viscous = rheology.as_ref().map(|_| {
+            let nm = &scene.numerics;
+            Viscous::new(
+                nm.viscous_solver,
+                nm.viscosity_mean,
+                nm.cg_tolerance,
+                nm.cg_max_iterations,
+            )
+        });
+        let mut gates: Vec<(f64, usize)> = scene
+            .walls
+            .iter()
+            .enumerate()
+            .filter_map(|(i, w)| w.remove_at_s.map(|t| (t, i)))
+            .collect();
+        gates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut active_gates = vec![false; scene.walls.len()];
+        for (_, w) in &gates {
+            active_gates[*w] = true;
+        }
+        let space = Space {
+            period_x_m: scene
+                .physics
+                .periodic_x
+                .then(|| scene.domain.max_m[0] - scene.domain.min_m[0]),
+            min_m: scene.domain.min_m,
+        };
+        let density = scene.material.density_kg_m3;
+        initial_hydrostatic_pressure(&mut state, density, gravity.map_or(0.0, |g| g[1].abs()));
+        let mut timers: Vec<StageTime> = Vec::new();
+        for name in [
+            "neighbour_search",
+            "strain_rate",
+            "rheology",
+            "viscous",
+            "number_density",
+            "equation_of_state",
+            "free_surface",
+            "pressure_smoothing",
+            "pressure_gradient",
+            "integrate",
+            "guards",
+        ] {
+            timers.push(StageTime {
+                name: name.to_string(),
+                ..Default::default()
+            });
+        }
+        let rheology_name = match &rheology {
+            Some(Rheology::MuI(_)) => "mu_i_rheology",
+            Some(Rheology::Newtonian) => "newtonian_rheology",
+            None => "rheology",
+        };
+        timers[T_RHEOLOGY].name = rheology_name.to_string();
+        timers[T_VISCOUS].name = match scene.numerics.viscous_solver {
+            ViscousSolver::Implicit => "viscous_implicit_cg",
+            ViscousSolver::Substep => "viscous_substep",
+            ViscousSolver::Explicit => "viscous_explicit",
+        }
+        .to_string();
+        let mass = density * l * l;
+        let ke = kinetic_energy(&state, mass);
+        Self {
+            scene: scene.clone(),
+            state,
+            lattice,
+            stats: RunStatistics {
+                dt_min_s: f64::INFINITY,
+                ..Default::default()
+            },
+            gravity_work_j_per_m: 0.0,
+            initial_kinetic_energy_j_per_m: ke,
+            last_kinetic_energy_j_per_m: ke,
+            space,
+            solid: Solid::new(scene),
+            neighbours: NeighbourList::default(),
+            gravity,
+            rheology,
+            viscous,
+            free_surface_beta,
+            smoothing_blend,
+            gates,
+            active_gates,
+            timers,
+            position_star: Vec::new(),
+            velocity_star: Vec::new(),
+            last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
+            particle_mass_kg_per_m: mass,
+        }
+    }
+
+    /// Names of the stages this scene's pipeline runs, in order.
+    pub fn stage_names(&self) -> Vec<String> {
+        self.active_timer_slots()
+            .into_iter()
+            .map(|i| self.timers[i].name.clone())
+            .collect()
+    }
+
+    fn active_timer_slots(&self) -> Vec<usize> {
+        let mut slots = vec![T_NEIGHBOURS];
+        if matches!(self.rheology, Some(Rheology::MuI(_))) {
+            slots.push(T_STRAIN);
+            slots.push(T_RHEOLOGY);
+        }
+        if self.viscous.is_some() {
+            slots.push(T_VISCOUS);
+        }
+        slots.extend([T_DENSITY, T_EOS]);
+        if self.free_surface_beta.is_some() {
+            slots.push(T_FREE);
+        }
+        if self.smoothing_blend.is_some() {
+            slots.push(T_SMOOTH);
+        }
+        slots.extend([T_GRADIENT, T_INTEGRATE, T_GUARDS]);
+        slots
+    }
+
+    /// Wall time per stage so far (only stages that run).
+    pub fn stage_times(&self) -> Vec<StageTime> {
+        self.active_timer_slots()
+            .into_iter()
+            .map(|i| self.timers[i].clone())
+            .collect()
+    }
+
+    /// Mass of one particle per metre of depth, kg/m.
+    pub fn particle_mass_kg_per_m(&self) -> f64 {
+        self.particle_mass_kg_per_m
+    }
+
+    /// Whether gravity acts (the gravity stage exists).
+    pub fn has_gravity(&self) -> bool {
+        self.gravity.is_some()
+    }
+
+    /// The next time a gate is removed, if any is pending.
+    pub fn next_gate_time(&self) -> Option<f64> {
+        self.gates.first().map(|g| g.0)
+    }
+
+    fn timed<T>(&mut self, slot: usize, f: impl FnOnce(&mut Self) -> T) -> T {
+        let start = Instant::now();
+        let out = f(self);
+        let t = &mut self.timers[slot];
+        t.seconds += start.elapsed().as_secs_f64();
+        t.calls += 1;
+        out
+    }
+
+    /// Advances one step; `dt_cap` shortens it to land on an output time.
+    pub fn step(&mut self, dt_cap: Option<f64>) -> Result<StepReport, GuardTrip> {
+        let l = self.lattice.spacing_m;
+        let re = self.lattice.support_radius_m;
+        let density = self.scene.material.density_kg_m3;
+        let c0 = self.scene.numerics.sound_speed_m_s;
+        let n0 = self.lattice.n0;
+
+        // Gates whose time has come are removed before the step.
+        while self
+            .gates
+            .first()
+            .is_some_and(|g| g.0 <= self.state.time_s + 1e-12)
+        {
+            let (_, wall) = self.gates.remove(0);
+            self.active_gates[wall] = false;
+            self.state.remove_walls(&[wall]);
+        }
+        let material = self.state.material_count;
+        let owners = self.state.owner_count();
+
+        self.timed(T_NEIGHBOURS, |s| {
+            s.neighbours
+                .build(&s.state.position, owners, re + SKIN_SPACINGS * l, s.space);
+        });
+
+        // Rheology at r^k, u^k, p^k.
+        if let Some(Rheology::MuI(params)) = &self.rheology {
+            let params = params.clone();
+            self.timed(T_STRAIN, |s| {
+                let ctx = StageContext {
+                    lattice: &s.lattice,
+                    space: s.space,
+                    neighbours: &s.neighbours,
+                };
+                strain_rate::strain_rate_norm(
+                    &ctx,
+                    &s.state.position,
+                    &s.state.velocity,
+                    &mut s.state.strain_rate[..owners],
+                );
+            });
+            self.timed(T_RHEOLOGY, |s| {
+                let st = &mut s.state;
+                mu_i::apply(
+                    &params,
+                    density,
+                    &st.pressure,
+                    &st.strain_rate,
+                    &mut st.inertial_number[..owners],
+                    &mut st.friction[..owners],
+                    &mut st.viscosity[..owners],
+                );
+                copy_to_ghosts(&mut st.viscosity, &st.mirror, owners);
+                copy_to_ghosts(&mut st.friction, &st.mirror, owners);
+            });
+        }
+
+        // Time step.
+        let viscous_limit = match &self.viscous {
+            Some(v) if v.treatment == ViscousSolver::Explicit => {
+                let nu = reduce::max_by(material, |i| self.state.viscosity[i])
+                    .map_or(0.0, |(_, v)| v)
+                    / density;
+                explicit_limit(self.lattice.laplacian_max_eigenvalue, nu)
+            }
+            _ => f64::INFINITY,
+        };
+        let (mut dt, mut limit) = timestep::choose(
+            self.scene.numerics.dt_s,
+            self.scene.numerics.courant,
+            l,
+            c0,
+            viscous_limit,
+            self.last_max_acceleration,
+        );
+        if let Some(cap) = dt_cap {
+            if cap < dt && cap > 0.0 {
+                dt = cap;
+                limit = StepLimit::Schedule;
+            }
+        }
+
+        // Predictor: ũ = u + g Δt, then the viscous term.
+        self.velocity_star.clear();
+        self.velocity_star
+            .extend_from_slice(&self.state.velocity[..material]);
+        let mut viscous_report = None;
+        self.timed(T_VISCOUS, |s| {
+            if let Some(g) = s.gravity {
+                for u in s.velocity_star.iter_mut() {
+                    u[0] += g[0] * dt;
+                    u[1] += g[1] * dt;
+                }
+            }
+            if let Some(v) = s.viscous.as_mut() {
+                let ctx = StageContext {
+                    lattice: &s.lattice,
+                    space: s.space,
+                    neighbours: &s.neighbours,
+                };
+                viscous_report = Some(v.advance(
+                    &ctx,
+                    &s.state.position,
+                    &s.state.viscosity,
+                    material,
+                    dt,
+                    density,
+                    &mut s.velocity_star,
+                ));
+            }
+        });
+
+        // Predicted positions r* = r + u* Δt; a second build if motion outgrew the skin.
+        self.position_star.clear();
+        self.position_star.extend_from_slice(&self.state.position);
+        for i in 0..material {
+            let u = self.velocity_star[i];
+            self.position_star[i][0] += u[0] * dt;
+            self.position_star[i][1] += u[1] * dt;
+        }
+        let max_star = reduce::max_by(material, |i| {
+            let u = self.velocity_star[i];
+            (u[0] * u[0] + u[1] * u[1]).sqrt()
+        })
+        .map_or(0.0, |(_, v)| v);
+        if 2.0 * max_star * dt > SKIN_SPACINGS * l {
+            self.stats.neighbour_rebuilds += 1;
+            self.timed(T_NEIGHBOURS, |s| {
+                s.neighbours
+                    .build(&s.position_star, owners, re + SKIN_SPACINGS * l, s.space);
+            });
+        }
+
+        self.timed(T_DENSITY, |s| {
+            let ctx = StageContext {
+                lattice: &s.lattice,
+                space: s.space,
+                neighbours: &s.neighbours,
+            };
+            number_density::number_density(
+                &ctx,
+                &s.position_star,
+                &mut s.state.number_density[..owners],
+            );
+        });
+        self.timed(T_EOS, |s| {
+            let st = &mut s.state;
+            pressure::equation_of_state(
+                &st.number_density[..owners],
+                n0,
+                density,
+                c0,
+                &mut st.pressure[..owners],
+            );
+        });
+        if let Some(beta) = self.free_surface_beta {
+            self.timed(T_FREE, |s| {
+                let st = &mut s.state;
+                pressure::free_surface(
+                    &st.number_density[..material],
+                    n0,
+                    beta,
+                    &mut st.free_surface,
+                    &mut st.pressure[..material],
+                );
+            });
+        }
+        if let Some(blend) = self.smoothing_blend {
+            self.timed(T_SMOOTH, |s| {
+                let ctx = StageContext {
+                    lattice: &s.lattice,
+                    space: s.space,
+                    neighbours: &s.neighbours,
+                };
+                pressure::smooth(
+                    &ctx,
+                    &s.position_star,
+                    &s.state.free_surface,
+                    blend,
+                    material,
+                    &mut s.state.pressure,
+                );
+            });
+        }
+        copy_to_ghosts(&mut self.state.pressure, &self.state.mirror, owners);
+
+        // Corrector.
+        self.timed(T_GRADIENT, |s| {
+            let ctx = StageContext {
+                lattice: &s.lattice,
+                space: s.space,
+                neighbours: &s.neighbours,
+            };
+            pressure_gradient::correct_velocity(
+                &ctx,
+                s.scene.numerics.pressure_gradient,
+                &s.position_star,
+                &s.state.pressure,
+                dt / density,
+                &mut s.velocity_star,
+            );
+        });
+
+        let (max_accel, max_speed, ke, work) = self.timed(T_INTEGRATE, |s| {
+            let st = &mut s.state;
+            let old = &st.velocity;
+            let new = &s.velocity_star;
+            let max_accel = reduce::max_by(material, |i| {
+                let d = [new[i][0] - old[i][0], new[i][1] - old[i][1]];
+                (d[0] * d[0] + d[1] * d[1]).sqrt() / dt
+            })
+            .map_or(0.0, |(_, v)| v);
+            let g = s.gravity.unwrap_or([0.0, 0.0]);
+            let work = s.particle_mass_kg_per_m
+                * dt
+                * reduce::sum(material, |i| g[0] * new[i][0] + g[1] * new[i][1]);
+            st.velocity[..material].copy_from_slice(new);
+            let period = s.space.period_x_m;
+            let xmin = s.space.min_m[0];
+            for i in 0..material {
+                let u = st.velocity[i];
+                let p = &mut st.position[i];
+                p[0] += u[0] * dt;
+                p[1] += u[1] * dt;
+                if let Some(per) = period {
+                    if p[0] < xmin {
+                        p[0] += per;
+                    } else if p[0] >= xmin + per {
+                        p[0] -= per;
+                    }
+                }
+            }
+            let max_speed = reduce::max_by(material, |i| {
+                let u = st.velocity[i];
+                (u[0] * u[0] + u[1] * u[1]).sqrt()
+            })
+            .map_or(0.0, |(_, v)| v);
+            (
+                max_accel,
+                max_speed,
+                kinetic_energy(st, s.particle_mass_kg_per_m),
+                work,
+            )
+        });
+        self.last_max_acceleration = max_accel;
+        self.gravity_work_j_per_m += work;
+        self.last_kinetic_energy_j_per_m = ke;
+        self.state.time_s += dt;
+        self.state.step += 1;
+
+        let compression = self.timed(T_GUARDS, |s| s.check_guards(max_speed))?;
+
+        let st = &mut self.stats;
+        st.steps += 1;
+        st.particle_steps += material as u64;
+        st.dt_min_s = st.dt_min_s.min(dt);
+        st.dt_max_s = st.dt_max_s.max(dt);
+        st.dt_mean_s += (dt - st.dt_mean_s) / st.steps as f64;
+        *st.dt_limits
+            .entry(format!("{limit:?}").to_lowercase())
+            .or_insert(0) += 1;
+        st.max_compression = st.max_compression.max(compression.0);
+        st.max_density_deviation = st.max_density_deviation.max(compression.1);
+        st.max_speed_m_s = st.max_speed_m_s.max(max_speed);
+        st.mean_neighbours = self.neighbours.mean_count();
+        if let Some(v) = viscous_report {
+            st.viscous_iterations_total += v.iterations as u64;
+            st.viscous_iterations_max = st.viscous_iterations_max.max(v.iterations);
+            st.viscous_substeps_total += v.substeps as u64;
+            if !v.converged {
+                st.viscous_unconverged_steps += 1;
+            }
+        }
+        Ok(StepReport {
+            dt_s: dt,
+            limit,
+            viscous: viscous_report,
+            max_speed_m_s: max_speed,
+            kinetic_energy_j_per_m: ke,
+        })
+    }
+
+    /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
+    /// material particles.
+    fn check_guards(&self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
+        let st = &self.state;
+        let material = st.material_count;
+        let trip = |guard: &str,
+                    particle: Option<usize>,
+                    quantity: &str,
+                    value: f64,
+                    limit: f64,
+                    cause: &str| GuardTrip {
+            guard: guard.to_string(),
+            step: st.step,
+            time_s: st.time_s,
+            particle,
+            quantity: quantity.to_string(),
+            value,
+            limit,
+            likely_cause: cause.to_string(),
+        };
+        if let Some(i) = reduce::find_first(material, |i| {
+            !(st.position[i][0].is_finite()
+                && st.position[i][1].is_finite()
+                && st.velocity[i][0].is_finite()
+                && st.velocity[i][1].is_finite()
+                && st.pressure[i].is_finite())
+        }) {
+            let value = if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() {
+                st.pressure[i]
+            } else {
+                f64::NAN
+            };
+            return Err(trip(
+                "non_finite",
+                Some(i),
+                "velocity or pressure (non-finite)",
+                value,
+                f64::MAX,
+                "the time step is too large for the forces acting: leave numerics.dt_s automatic or lower it, or lower numerics.courant",
+            ));
+        }
+        let c0 = self.scene.numerics.sound_speed_m_s;
+        let speed_limit = self.scene.guards.max_mach * c0;
+        if max_speed > speed_limit {
+            let (i, v) = reduce::max_by(material, |i| {
+                (st.velocity[i][0].powi(2) + st.velocity[i][1].powi(2)).sqrt()
+            })
+            .unwrap();
+            return Err(trip(
+                "speed",
+                Some(i),
+                "speed |u| (m/s)",
+                v,
+                speed_limit,
+                "c0 too low for this flow (numerics.sound_speed_m_s should be at least 10 times the largest speed) or Δt too large",
+            ));
+        }
+        let d = &self.scene.domain;
+        let periodic = self.space.period_x_m.is_some();
+        if let Some(i) = reduce::find_first(material, |i| {
+            let p = st.position[i];
+            (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0]))
+                || p[1] < d.min_m[1]
+                || p[1] > d.max_m[1]
+        }) {
+            let p = st.position[i];
+            return Err(trip(
+                "left_domain",
+                Some(i),
+                &format!(
+                    "position ({:.4}, {:.4}) m outside the domain; distance",
+                    p[0], p[1]
+                ),
+                distance_outside(p, d.min_m, d.max_m, periodic),
+                0.0,
+                "the domain is too small for the flow, or a pressure spike ejected the particle (Δt too large or c0 too low)",
+            ));
+        }
+        if let Some(i) = reduce::find_first(material, |i| {
+            self.solid
+                .crossed_wall(st.position[i], &self.active_gates)
+                .is_some()
+        }) {
+            let w = self
+                .solid
+                .crossed_wall(st.position[i], &self.active_gates)
+                .unwrap();
+            let p = st.position[i];
+            return Err(trip(
+                "crossed_wall",
+                Some(i),
+                &format!(
+                    "particle at ({:.4}, {:.4}) m inside walls.{w}; depth below the wall particles (m)",
+                    p[0], p[1]
+                ),
+                self.lattice.spacing_m,
+                self.lattice.spacing_m,
+                "Δt too large or c0 too low: the wall pressure could not stop the particle; lower numerics.dt_s or numerics.courant, or raise numerics.sound_speed_m_s",
+            ));
+        }
+        let n0 = self.lattice.n0;
+        let free = &st.free_surface;
+        let interior = |i: usize| !free.get(i).copied().unwrap_or(false);
+        let (ci, compression) =
+            reduce::max_by(material, |i| st.number_density[i] / n0 - 1.0).unwrap_or((0, 0.0));
+        if compression > self.scene.guards.max_compression {
+            return Err(trip(
+                "compression",
+                Some(ci),
+                "compression n*/n0 - 1",
+                compression,
+                self.scene.guards.max_compression,
+                "c0 too low (the weakly-compressible limit is exceeded) or Δt too large: raise numerics.sound_speed_m_s or lower numerics.dt_s",
+            ));
+        }
+        let deviation = reduce::max_by(material, |i| {
+            if interior(i) {
+                (st.number_density[i] / n0 - 1.0).abs()
+            } else {
+                0.0
+            }
+        })
+        .map_or(0.0, |(_, v)| v);
+        Ok((compression.max(0.0), deviation))
+    }
+}
+
+fn distance_outside(p: [f64; 2], lo: [f64; 2], hi: [f64; 2], periodic: bool) -> f64 {
+    let mut d: f64 = 0.0;
+    if !periodic {
+        d = d.max(lo[0] - p[0]).max(p[0] - hi[0]);
+    }
+    d.max(lo[1] - p[1]).max(p[1] - hi[1])
+}
+
+/// Σ ½ m |u|² over material particles, J per metre of depth.
+pub fn kinetic_energy(state: &State, mass: f64) -> f64 {
+    0.5 * mass
+        * reduce::sum(state.material_count, |i| {
+            state.velocity[i][0].powi(2) + state.velocity[i][1].powi(2)
+        })
+}
+
+/// Starts material particles at the hydrostatic pressure of the lattice column above
+/// them, so that the first rheology evaluation sees confinement instead of p = 0.
+fn initial_hydrostatic_pressure(state: &mut State, density: f64, gravity_normal: f64) {
+    if gravity_normal == 0.0 {
+        return;
+    }
+    let l = state.spacing_m;
+    let mut columns: std::collections::HashMap<i64, Vec<(f64, usize)>> = Default::default();
+    for i in 0..state.material_count {
+        let p = state.position[i];
+        columns
+            .entry((p[0] / l).round() as i64)
+            .or_default()
+            .push((p[1], i));
+    }
+    for particles in columns.values_mut() {
+        particles.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (rank, (_, i)) in particles.iter().enumerate() {
+            state.pressure[*i] = density * gravity_normal * (rank as f64 + 0.5) * l;
+        }
+    }
+}
+
+impl Simulation {
+    /// Largest particle acceleration of the last step, m/s².
+    pub fn last_max_acceleration(&self) -> f64 {
+        self.last_max_acceleration
+    }
+
+    /// Total wall time of all stages, s.
+    pub fn stage_seconds(&self) -> Duration {
+        Duration::from_secs_f64(self.timers.iter().map(|t| t.seconds).sum())
+    }
+}

@@ -1,0 +1,205 @@
+//! Probes: measurements a scene asks for, each written to `probes/<name>.csv` with a
+//! header row and SI units in the column names. A scene without probes computes none.
+
+use crate::geometry::ParticleKind;
+use crate::pipeline::Simulation;
+use crate::scene::{Probe, ProbeKind};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One probe being recorded.
+pub struct ProbeRecorder {
+    pub probe: Probe,
+    rows: String,
+    next_time_index: usize,
+    next_sample_s: f64,
+    interval_s: f64,
+}
+
+/// Times the probe needs the run to land on exactly.
+pub fn scheduled_times(probes: &[Probe]) -> Vec<f64> {
+    let mut t: Vec<f64> = probes
+        .iter()
+        .flat_map(|p| p.times_s.iter().copied())
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t.dedup();
+    t
+}
+
+impl ProbeRecorder {
+    pub fn new(probe: &Probe, sim: &Simulation) -> Self {
+        let mut times = probe.clone();
+        times.times_s.sort_by(f64::total_cmp);
+        let header = header(probe.kind, sim);
+        Self {
+            interval_s: probe.interval_s.unwrap_or(sim.scene.time.end_s / 200.0),
+            probe: times,
+            rows: header,
+            next_time_index: 0,
+            next_sample_s: 0.0,
+        }
+    }
+
+    /// Samples if the current time is due.
+    pub fn observe(&mut self, sim: &Simulation) {
+        let t = sim.state.time_s;
+        let eps = 1e-9;
+        match self.probe.kind {
+            ProbeKind::Front | ProbeKind::Energy => {
+                if t + eps >= self.next_sample_s {
+                    self.sample(sim);
+                    while self.next_sample_s <= t + eps {
+                        self.next_sample_s += self.interval_s;
+                    }
+                }
+            }
+            _ => {
+                while self.next_time_index < self.probe.times_s.len()
+                    && t + eps >= self.probe.times_s[self.next_time_index]
+                {
+                    self.sample(sim);
+                    self.next_time_index += 1;
+                }
+            }
+        }
+    }
+
+    fn sample(&mut self, sim: &Simulation) {
+        let st = &sim.state;
+        let t = st.time_s;
+        let l = st.spacing_m;
+        let material = st.material_count;
+        let out = &mut self.rows;
+        match self.probe.kind {
+            ProbeKind::Front => {
+                let (mut xmax, mut xmin, mut ymax) =
+                    (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+                for p in &st.position[..material] {
+                    xmax = xmax.max(p[0]);
+                    xmin = xmin.min(p[0]);
+                    ymax = ymax.max(p[1]);
+                }
+                let _ = writeln!(out, "{t},{xmax},{xmin},{ymax}");
+            }
+            ProbeKind::Energy => {
+                let max_speed = st.velocity[..material]
+                    .iter()
+                    .map(|u| u[0].hypot(u[1]))
+                    .fold(0.0, f64::max);
+                let _ = writeln!(
+                    out,
+                    "{t},{},{},{}",
+                    sim.last_kinetic_energy_j_per_m, sim.gravity_work_j_per_m, max_speed
+                );
+            }
+            ProbeKind::Profile => {
+                let x0 = self.probe.x_m.unwrap_or(0.0);
+                let half = self.probe.half_width_m.unwrap_or(l);
+                let bin = self.probe.bin_m.unwrap_or(l);
+                let period = sim
+                    .scene
+                    .physics
+                    .periodic_x
+                    .then(|| sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]);
+                let mut bins: std::collections::BTreeMap<i64, Vec<usize>> = Default::default();
+                for i in 0..material {
+                    let mut dx = st.position[i][0] - x0;
+                    if let Some(p) = period {
+                        dx -= p * (dx / p).round();
+                    }
+                    if dx.abs() <= half {
+                        bins.entry((st.position[i][1] / bin).floor() as i64)
+                            .or_default()
+                            .push(i);
+                    }
+                }
+                let has_mu = !st.friction.is_empty();
+                for (b, members) in bins {
+                    let n = members.len() as f64;
+                    let mean =
+                        |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
+                    let u = mean(&|i| st.velocity[i][0]);
+                    let v = mean(&|i| st.velocity[i][1]);
+                    let speed = mean(&|i| st.velocity[i][0].hypot(st.velocity[i][1]));
+                    let p = mean(&|i| st.pressure[i]);
+                    let y = (b as f64 + 0.5) * bin;
+                    let _ = write!(out, "{t},{y},{},{u},{v},{speed},{p}", members.len());
+                    if has_mu {
+                        let mu = mean(&|i| st.friction[i]);
+                        let tau = mean(&|i| st.viscosity[i] * st.strain_rate[i]);
+                        let inertial = mean(&|i| st.inertial_number[i]);
+                        let _ = write!(out, ",{mu},{tau},{inertial}");
+                    }
+                    out.push('\n');
+                }
+            }
+            ProbeKind::WallPressure => {
+                let y0 = self.probe.y_m.unwrap_or(0.0) - 0.5 * l;
+                let range = self
+                    .probe
+                    .x_range_m
+                    .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+                let mut rows: Vec<(f64, f64)> = (material..st.owner_count())
+                    .filter(|&i| st.kind[i] == ParticleKind::Wall)
+                    .filter(|&i| {
+                        (st.position[i][1] - y0).abs() < 0.25 * l
+                            && st.position[i][0] >= range[0]
+                            && st.position[i][0] <= range[1]
+                    })
+                    .map(|i| (st.position[i][0], st.pressure[i]))
+                    .collect();
+                rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+                for (x, p) in rows {
+                    let _ = writeln!(out, "{t},{x},{p}");
+                }
+            }
+            ProbeKind::FreeSurface => {
+                let bin = self.probe.bin_m.unwrap_or(2.0 * l);
+                let range = self
+                    .probe
+                    .x_range_m
+                    .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+                let mut bins: std::collections::BTreeMap<i64, f64> = Default::default();
+                for p in &st.position[..material] {
+                    if p[0] >= range[0] && p[0] <= range[1] {
+                        let e = bins
+                            .entry((p[0] / bin).floor() as i64)
+                            .or_insert(f64::NEG_INFINITY);
+                        *e = e.max(p[1] + 0.5 * l);
+                    }
+                }
+                for (b, y) in bins {
+                    let _ = writeln!(out, "{t},{},{y}", (b as f64 + 0.5) * bin);
+                }
+            }
+        }
+    }
+
+    /// Writes the CSV file into `dir`, returning its path.
+    pub fn write(&self, dir: &Path) -> std::io::Result<PathBuf> {
+        let path = dir.join(format!("{}.csv", self.probe.name));
+        std::fs::write(&path, &self.rows)?;
+        Ok(path)
+    }
+}
+
+fn header(kind: ProbeKind, sim: &Simulation) -> String {
+    let mut h = match kind {
+        ProbeKind::Front => "time_s,front_x_m,rear_x_m,height_m".to_string(),
+        ProbeKind::Energy => {
+            "time_s,kinetic_energy_j_per_m,gravity_work_j_per_m,max_speed_m_s".to_string()
+        }
+        ProbeKind::Profile => {
+            let mut h = "time_s,y_m,count,u_m_s,v_m_s,speed_m_s,pressure_pa".to_string();
+            if !sim.state.friction.is_empty() {
+                h.push_str(",friction_mu,shear_stress_pa,inertial_number");
+            }
+            h
+        }
+        ProbeKind::WallPressure => "time_s,x_m,pressure_pa".to_string(),
+        ProbeKind::FreeSurface => "time_s,x_m,surface_y_m".to_string(),
+    };
+    h.push('\n');
+    h
+}

@@ -1,0 +1,55 @@
+//! Reductions over particle arrays that give the same bits on any number of threads:
+//! fixed-size chunks reduced in parallel, then combined in chunk order.
+
+use crate::neighbours::CHUNK;
+use rayon::prelude::*;
+
+/// Σ f(i) for i in 0..n, deterministic.
+pub fn sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut s = 0.0;
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                s += f(i);
+            }
+            s
+        })
+        .collect();
+    partial.iter().sum()
+}
+
+/// Largest f(i) with its index (first index on ties); None for n = 0.
+pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)> {
+    let partial: Vec<Option<(usize, f64)>> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut best: Option<(usize, f64)> = None;
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let v = f(i);
+                if best.is_none_or(|(_, b)| v > b || (v.is_nan() && !b.is_nan())) {
+                    best = Some((i, v));
+                }
+            }
+            best
+        })
+        .collect();
+    partial
+        .into_iter()
+        .flatten()
+        .fold(None, |acc: Option<(usize, f64)>, (i, v)| match acc {
+            Some((_, b)) if !(v > b) => acc,
+            _ => Some((i, v)),
+        })
+}
+
+/// First index i in 0..n where `bad(i)` holds, deterministic.
+pub fn find_first(n: usize, bad: impl Fn(usize) -> bool + Sync) -> Option<usize> {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).find(|&i| bad(i)))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .next()
+}

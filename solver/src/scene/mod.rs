@@ -1,0 +1,447 @@
+//! Scene description: the typed schema of a scene file (TOML or JSON), with defaults.
+//!
+//! A scene names the physics it calls for in `[physics]`; the solver assembles its
+//! pipeline from those names and runs nothing else. All quantities are SI.
+
+mod load;
+mod locate;
+mod validate;
+
+pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
+pub use validate::{SceneError, SceneErrors};
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scene: domain, physics, material, geometry, numerics, time, outputs.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Scene {
+    /// Short identifier used in file names and listings.
+    #[serde(default)]
+    pub name: String,
+    /// Free text: what the scene is and where its parameters come from.
+    #[serde(default)]
+    pub description: String,
+    pub domain: Domain,
+    pub physics: Physics,
+    pub material: Material,
+    /// Parameters of the μ(I) rheology; required when `physics.rheology = "mu_i"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu_i: Option<MuIParams>,
+    /// Parameters of the Newtonian rheology; required when `physics.rheology = "newtonian"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newtonian: Option<NewtonianParams>,
+    /// Parameters of the pressure-smoothing noise control; used when
+    /// `physics.noise_control = "pressure_smoothing"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_smoothing: Option<PressureSmoothingParams>,
+    pub numerics: Numerics,
+    pub time: TimeSettings,
+    #[serde(default)]
+    pub walls: Vec<Wall>,
+    #[serde(default)]
+    pub blocks: Vec<Block>,
+    #[serde(default)]
+    pub output: Output,
+    #[serde(default)]
+    pub probes: Vec<Probe>,
+    #[serde(default)]
+    pub guards: Guards,
+}
+
+/// The rectangle particles must stay inside.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Domain {
+    /// Lower-left corner, m.
+    pub min_m: [f64; 2],
+    /// Upper-right corner, m.
+    pub max_m: [f64; 2],
+}
+
+/// The effects a scene calls for. Only these become stages of the pipeline.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Physics {
+    /// Body force; absent means no gravity stage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<Gravity>,
+    /// Which rheology stage runs: `mu_i`, `newtonian` or `none` (inviscid).
+    pub rheology: RheologyKind,
+    /// Free-surface detection (n* < β n0 gives p = 0).
+    #[serde(default = "default_true")]
+    pub free_surface: bool,
+    /// Periodic boundary along x (the domain's x extent is the period).
+    #[serde(default)]
+    pub periodic_x: bool,
+    /// Pressure-noise control stage: `none` or `pressure_smoothing`.
+    #[serde(default)]
+    pub noise_control: NoiseControl,
+}
+
+/// Gravity of a given magnitude, tilted so that a flat bed becomes an incline.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Gravity {
+    /// |g|, m/s².
+    #[serde(default = "default_gravity")]
+    pub magnitude_m_s2: f64,
+    /// Slope angle θ, degrees: g = |g| (sin θ, −cos θ), so x runs down the slope.
+    #[serde(default)]
+    pub incline_deg: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RheologyKind {
+    MuI,
+    Newtonian,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseControl {
+    #[default]
+    None,
+    PressureSmoothing,
+}
+
+/// Bulk material.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Material {
+    #[serde(default)]
+    pub name: String,
+    /// Bulk density ρ used in the momentum equation, kg/m³.
+    pub density_kg_m3: f64,
+}
+
+/// μ(I) rheology (Jop et al. 2006 form, Eqs. 15–20 of the paper).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct MuIParams {
+    /// Static friction coefficient μ_s.
+    pub mu_s: f64,
+    /// Limiting friction coefficient μ_2.
+    pub mu_2: f64,
+    /// Inertial-number constant I0.
+    pub i0: f64,
+    /// Grain diameter d, m.
+    pub grain_diameter_m: f64,
+    /// Solid volume fraction φ (ρ_s = ρ/φ is used inside I only).
+    pub volume_fraction: f64,
+    /// Viscosity cap η_t, Pa·s.
+    #[serde(default = "default_eta_max")]
+    pub eta_max_pa_s: f64,
+}
+
+/// Constant-viscosity fluid.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct NewtonianParams {
+    /// Dynamic viscosity, Pa·s.
+    pub viscosity_pa_s: f64,
+}
+
+/// Pressure smoothing: after the equation of state, each material particle's pressure
+/// is blended with the kernel-weighted (Shepard) mean of its neighbours' pressures, a
+/// remedy for the equation-of-state noise of WC-MPS.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PressureSmoothingParams {
+    /// Blend factor α in p ← (1 − α) p + α p̄, in (0, 1].
+    #[serde(default = "default_blend")]
+    pub blend: f64,
+}
+
+/// Numerical settings.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Numerics {
+    /// Initial particle spacing l, m.
+    pub particle_spacing_m: f64,
+    /// Support radius over spacing, re/l.
+    #[serde(default = "default_support_ratio")]
+    pub support_ratio: f64,
+    /// Artificial speed of sound c0, m/s.
+    pub sound_speed_m_s: f64,
+    /// Courant number C of the acoustic limit Δt < C l / c0.
+    #[serde(default = "default_courant")]
+    pub courant: f64,
+    /// Fixed time step, s; absent means automatic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_s: Option<f64>,
+    /// How the viscous term is advanced: `implicit`, `substep` or `explicit`.
+    #[serde(default)]
+    pub viscous_solver: ViscousSolver,
+    /// Pair viscosity between two particles: `arithmetic` or `harmonic` mean.
+    #[serde(default)]
+    pub viscosity_mean: ViscosityMean,
+    /// Relative residual at which the implicit viscous solve stops.
+    #[serde(default = "default_cg_tolerance")]
+    pub cg_tolerance: f64,
+    /// Iteration cap of the implicit viscous solve.
+    #[serde(default = "default_cg_max_iterations")]
+    pub cg_max_iterations: u32,
+    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka) or `symmetric`.
+    #[serde(default)]
+    pub pressure_gradient: PressureGradient,
+    /// Free-surface threshold β of n* < β n0.
+    #[serde(default = "default_beta")]
+    pub free_surface_beta: f64,
+    /// Refuse scenes with more particles than this.
+    #[serde(default = "default_max_particles")]
+    pub max_particles: u64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscousSolver {
+    #[default]
+    Implicit,
+    Substep,
+    Explicit,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscosityMean {
+    #[default]
+    Arithmetic,
+    Harmonic,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGradient {
+    #[default]
+    MinPressure,
+    Symmetric,
+}
+
+/// Simulated time span.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct TimeSettings {
+    /// End of the run, s.
+    pub end_s: f64,
+}
+
+/// A solid wall: either a box or a polyline with the solid on one side.
+/// The solver fills the solid with wall particles and ghost layers.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Wall {
+    #[serde(default)]
+    pub name: String,
+    /// Solid rectangle.
+    #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
+    pub rect: Option<Rect>,
+    /// Polyline vertices, m; the solid lies on `solid_side` of the direction of travel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polyline: Option<Vec<[f64; 2]>>,
+    #[serde(default)]
+    pub solid_side: Side,
+    /// A gate: the wall is removed at this time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remove_at_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Side {
+    Left,
+    #[default]
+    Right,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Rect {
+    pub min_m: [f64; 2],
+    pub max_m: [f64; 2],
+}
+
+/// A block of material particles on the lattice: a rectangle or a polygon.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Block {
+    #[serde(default)]
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rect: Option<Rect>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<Vec<[f64; 2]>>,
+    /// Initial velocity, m/s.
+    #[serde(default)]
+    pub velocity_m_s: [f64; 2],
+}
+
+/// Snapshot output.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Output {
+    /// Interval between VTU snapshots, s; 0 writes only the first and last.
+    #[serde(default = "default_snapshot_interval")]
+    pub snapshot_interval_s: f64,
+    /// Fields written to snapshots (position and kind are always written).
+    #[serde(default = "default_fields")]
+    pub fields: Vec<Field>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum Field {
+    Velocity,
+    Speed,
+    Pressure,
+    NumberDensity,
+    StrainRate,
+    InertialNumber,
+    Friction,
+    Viscosity,
+}
+
+/// A measurement taken during the run, written to `probes/<name>.csv`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Probe {
+    pub name: String,
+    pub kind: ProbeKind,
+    /// `profile`: x of the vertical line, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_m: Option<f64>,
+    /// `profile`: half width of the sampling window around x, m (default l).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_width_m: Option<f64>,
+    /// `wall_pressure`: y of the wall particle line sampled, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y_m: Option<f64>,
+    /// `wall_pressure`, `free_surface`: x range, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_range_m: Option<[f64; 2]>,
+    /// Times at which profile-like probes are sampled, s.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub times_s: Vec<f64>,
+    /// Sampling interval of time-series probes (`front`, `energy`), s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval_s: Option<f64>,
+    /// Bin size of profiles along the line, m (default l).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bin_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeKind {
+    /// Vertical line profile of u, |u|, p, μ, τ, I against y at x.
+    Profile,
+    /// Pressure of the wall particles along y = y_m within x_range.
+    WallPressure,
+    /// Front position (largest x of material) and height against time.
+    Front,
+    /// Kinetic energy, released potential energy and max speed against time.
+    Energy,
+    /// Free-surface height against x at given times.
+    FreeSurface,
+}
+
+/// Runtime guards: a tripped guard stops the run with a diagnosis.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Guards {
+    /// Largest allowed speed as a fraction of c0.
+    #[serde(default = "default_max_mach")]
+    pub max_mach: f64,
+    /// Largest allowed compression n*/n0 − 1.
+    #[serde(default = "default_max_compression")]
+    pub max_compression: f64,
+}
+
+impl Default for Guards {
+    fn default() -> Self {
+        Self {
+            max_mach: default_max_mach(),
+            max_compression: default_max_compression(),
+        }
+    }
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            snapshot_interval_s: default_snapshot_interval(),
+            fields: default_fields(),
+        }
+    }
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_gravity() -> f64 {
+    9.81
+}
+fn default_eta_max() -> f64 {
+    500.0
+}
+fn default_blend() -> f64 {
+    0.5
+}
+fn default_support_ratio() -> f64 {
+    4.0
+}
+fn default_courant() -> f64 {
+    0.25
+}
+fn default_cg_tolerance() -> f64 {
+    1e-6
+}
+fn default_cg_max_iterations() -> u32 {
+    500
+}
+fn default_beta() -> f64 {
+    0.97
+}
+fn default_max_particles() -> u64 {
+    2_000_000
+}
+fn default_snapshot_interval() -> f64 {
+    0.05
+}
+fn default_fields() -> Vec<Field> {
+    vec![
+        Field::Velocity,
+        Field::Speed,
+        Field::Pressure,
+        Field::NumberDensity,
+        Field::StrainRate,
+        Field::InertialNumber,
+        Field::Friction,
+        Field::Viscosity,
+    ]
+}
+fn default_max_mach() -> f64 {
+    1.0
+}
+fn default_max_compression() -> f64 {
+    0.1
+}
+
+impl Scene {
+    /// Gravity vector, m/s² (zero when the scene names no gravity).
+    pub fn gravity_vector(&self) -> [f64; 2] {
+        match &self.physics.gravity {
+            Some(g) => {
+                let theta = g.incline_deg.to_radians();
+                [
+                    g.magnitude_m_s2 * theta.sin(),
+                    -g.magnitude_m_s2 * theta.cos(),
+                ]
+            }
+            None => [0.0, 0.0],
+        }
+    }
+
+    /// Support radius re, m.
+    pub fn support_radius_m(&self) -> f64 {
+        self.numerics.support_ratio * self.numerics.particle_spacing_m
+    }
+
+    /// Canonical JSON form: all defaults filled in, fixed key order.
+    pub fn canonical_json(&self) -> String {
+        serde_json::to_string(self).expect("a scene always serialises")
+    }
+
+    /// SHA-256 of the canonical JSON form, hex.
+    pub fn sha256(&self) -> String {
+        use sha2::{Digest, Sha256};
+        let digest = Sha256::digest(self.canonical_json().as_bytes());
+        digest.iter().map(|b| format!("{b:02x}")).collect()
+    }
+}

@@ -1,0 +1,556 @@
+//! Range checks of a parsed scene; every problem is reported, each naming its key path.
+
+use super::{ProbeKind, RheologyKind, Scene};
+use crate::geometry::{Solid, lattice_points_in_block};
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+
+/// One problem in a scene: where it is and what would be valid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneError {
+    /// File name or label of the scene text.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source_name: Option<String>,
+    /// Dotted key path, e.g. `numerics.courant` or `probes.2.x_m`.
+    pub path: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub column: Option<u32>,
+    pub message: String,
+}
+
+impl SceneError {
+    pub fn at(path: &str, message: impl Into<String>) -> Self {
+        Self {
+            source_name: None,
+            path: path.to_string(),
+            line: None,
+            column: None,
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(name) = &self.source_name {
+            write!(f, "{name}:")?;
+        }
+        if let (Some(l), Some(c)) = (self.line, self.column) {
+            write!(f, "{l}:{c}:")?;
+        }
+        if self.source_name.is_some() || self.line.is_some() {
+            write!(f, " ")?;
+        }
+        if self.path.is_empty() {
+            write!(f, "error: {}", self.message)
+        } else {
+            write!(f, "error: {}: {}", self.path, self.message)
+        }
+    }
+}
+
+/// All the problems of one scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneErrors(pub Vec<SceneError>);
+
+impl SceneErrors {
+    pub fn single(e: SceneError) -> Self {
+        Self(vec![e])
+    }
+}
+
+impl std::fmt::Display for SceneErrors {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for SceneErrors {}
+
+struct Checker {
+    errors: Vec<SceneError>,
+}
+
+impl Checker {
+    fn fail(&mut self, path: impl AsRef<str>, message: impl Into<String>) {
+        self.errors.push(SceneError::at(path.as_ref(), message));
+    }
+    fn finite(&mut self, path: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(path, format!("must be a finite number, got {v}"));
+            return false;
+        }
+        true
+    }
+    /// lo < v < hi (open) or lo <= v <= hi (closed), with a readable message.
+    fn range(&mut self, path: &str, v: f64, lo: f64, hi: f64, open_lo: bool, open_hi: bool) {
+        if !self.finite(path, v) {
+            return;
+        }
+        let ok_lo = if open_lo { v > lo } else { v >= lo };
+        let ok_hi = if open_hi { v < hi } else { v <= hi };
+        if !(ok_lo && ok_hi) {
+            let l = if open_lo { "(" } else { "[" };
+            let h = if open_hi { ")" } else { "]" };
+            self.fail(path, format!("must be in {l}{lo}, {hi}{h}, got {v}"));
+        }
+    }
+    fn positive(&mut self, path: &str, v: f64) {
+        if self.finite(path, v) && v <= 0.0 {
+            self.fail(path, format!("must be > 0, got {v}"));
+        }
+    }
+}
+
+/// Checks every value of a parsed scene. Returns all problems found.
+pub fn validate(scene: &Scene) -> Vec<SceneError> {
+    let mut c = Checker { errors: Vec::new() };
+    let d = &scene.domain;
+    for axis in 0..2 {
+        c.finite(&format!("domain.min_m.{axis}"), d.min_m[axis]);
+        c.finite(&format!("domain.max_m.{axis}"), d.max_m[axis]);
+        if d.max_m[axis] <= d.min_m[axis] {
+            c.fail(
+                format!("domain.max_m.{axis}"),
+                format!(
+                    "must be greater than domain.min_m.{axis} ({} <= {})",
+                    d.max_m[axis], d.min_m[axis]
+                ),
+            );
+        }
+    }
+    if let Some(g) = &scene.physics.gravity {
+        c.range(
+            "physics.gravity.magnitude_m_s2",
+            g.magnitude_m_s2,
+            0.0,
+            1000.0,
+            false,
+            false,
+        );
+        c.range(
+            "physics.gravity.incline_deg",
+            g.incline_deg,
+            -90.0,
+            90.0,
+            true,
+            true,
+        );
+    }
+    c.range(
+        "material.density_kg_m3",
+        scene.material.density_kg_m3,
+        0.0,
+        1e5,
+        true,
+        false,
+    );
+
+    match scene.physics.rheology {
+        RheologyKind::MuI => match &scene.mu_i {
+            None => c.fail(
+                "mu_i",
+                "physics.rheology is 'mu_i' but the [mu_i] table is missing",
+            ),
+            Some(m) => {
+                c.range("mu_i.mu_s", m.mu_s, 0.0, 10.0, false, true);
+                c.range("mu_i.mu_2", m.mu_2, 0.0, 10.0, true, true);
+                if m.mu_s >= m.mu_2 {
+                    c.fail(
+                        "mu_i.mu_2",
+                        format!("must be greater than mu_i.mu_s ({} <= {})", m.mu_2, m.mu_s),
+                    );
+                }
+                c.positive("mu_i.i0", m.i0);
+                c.range(
+                    "mu_i.grain_diameter_m",
+                    m.grain_diameter_m,
+                    0.0,
+                    1.0,
+                    true,
+                    false,
+                );
+                c.range(
+                    "mu_i.volume_fraction",
+                    m.volume_fraction,
+                    0.0,
+                    1.0,
+                    true,
+                    false,
+                );
+                c.range("mu_i.eta_max_pa_s", m.eta_max_pa_s, 0.0, 1e7, true, false);
+            }
+        },
+        RheologyKind::Newtonian => match &scene.newtonian {
+            None => c.fail(
+                "newtonian",
+                "physics.rheology is 'newtonian' but the [newtonian] table is missing",
+            ),
+            Some(n) => c.range(
+                "newtonian.viscosity_pa_s",
+                n.viscosity_pa_s,
+                0.0,
+                1e7,
+                true,
+                false,
+            ),
+        },
+        RheologyKind::None => {}
+    }
+    if scene.mu_i.is_some() && scene.physics.rheology != RheologyKind::MuI {
+        c.fail(
+            "mu_i",
+            "a [mu_i] table is given but physics.rheology is not 'mu_i'",
+        );
+    }
+    if scene.newtonian.is_some() && scene.physics.rheology != RheologyKind::Newtonian {
+        c.fail(
+            "newtonian",
+            "a [newtonian] table is given but physics.rheology is not 'newtonian'",
+        );
+    }
+    match (&scene.pressure_smoothing, scene.physics.noise_control) {
+        (Some(ps), super::NoiseControl::PressureSmoothing) => {
+            c.range("pressure_smoothing.blend", ps.blend, 0.0, 1.0, true, false)
+        }
+        (Some(_), super::NoiseControl::None) => c.fail(
+            "pressure_smoothing",
+            "a [pressure_smoothing] table is given but physics.noise_control is not 'pressure_smoothing'",
+        ),
+        _ => {}
+    }
+
+    let n = &scene.numerics;
+    let l = n.particle_spacing_m;
+    c.positive("numerics.particle_spacing_m", l);
+    let extent = (d.max_m[0] - d.min_m[0]).min(d.max_m[1] - d.min_m[1]);
+    if l > 0.0 && extent.is_finite() && l > extent / 4.0 {
+        c.fail(
+            "numerics.particle_spacing_m",
+            format!("{l} m is too coarse for a domain {extent} m across (at most a quarter of it)"),
+        );
+    }
+    c.range(
+        "numerics.support_ratio",
+        n.support_ratio,
+        2.0,
+        6.0,
+        false,
+        false,
+    );
+    c.range(
+        "numerics.sound_speed_m_s",
+        n.sound_speed_m_s,
+        0.0,
+        1e5,
+        true,
+        false,
+    );
+    c.range("numerics.courant", n.courant, 0.0, 1.0, true, true);
+    if let Some(dt) = n.dt_s {
+        c.range("numerics.dt_s", dt, 0.0, 1.0, true, false);
+    }
+    c.range(
+        "numerics.cg_tolerance",
+        n.cg_tolerance,
+        0.0,
+        0.1,
+        true,
+        false,
+    );
+    if n.cg_max_iterations == 0 {
+        c.fail("numerics.cg_max_iterations", "must be at least 1");
+    }
+    c.range(
+        "numerics.free_surface_beta",
+        n.free_surface_beta,
+        0.5,
+        1.0,
+        false,
+        true,
+    );
+    c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
+    c.range(
+        "guards.max_mach",
+        scene.guards.max_mach,
+        0.0,
+        10.0,
+        true,
+        false,
+    );
+    c.range(
+        "guards.max_compression",
+        scene.guards.max_compression,
+        0.0,
+        1.0,
+        true,
+        true,
+    );
+    c.range(
+        "output.snapshot_interval_s",
+        scene.output.snapshot_interval_s,
+        0.0,
+        1e5,
+        false,
+        false,
+    );
+    let mut seen_fields = HashSet::new();
+    for (i, f) in scene.output.fields.iter().enumerate() {
+        if !seen_fields.insert(*f) {
+            c.fail(
+                format!("output.fields.{i}"),
+                format!("field {f:?} is listed twice"),
+            );
+        }
+    }
+
+    if scene.physics.periodic_x && l > 0.0 {
+        let width = d.max_m[0] - d.min_m[0];
+        let cells = width / l;
+        if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+            c.fail(
+                "domain.max_m.0",
+                format!("with physics.periodic_x the domain width ({width} m) must be a whole number of particle spacings ({l} m)"),
+            );
+        }
+        if width < 3.0 * (n.support_ratio + 1.0) * l {
+            c.fail(
+                "domain.max_m.0",
+                format!(
+                    "with physics.periodic_x the domain must be at least 3 (re + l) wide ({} m)",
+                    3.0 * (n.support_ratio + 1.0) * l
+                ),
+            );
+        }
+    }
+
+    for (i, w) in scene.walls.iter().enumerate() {
+        let p = format!("walls.{i}");
+        match (&w.rect, &w.polyline) {
+            (Some(_), Some(_)) => c.fail(&p, "give either 'box' or 'polyline', not both"),
+            (None, None) => c.fail(&p, "a wall needs a 'box' or a 'polyline'"),
+            (Some(r), None) => check_rect(&mut c, &format!("{p}.box"), r),
+            (None, Some(line)) => {
+                if line.len() < 2 {
+                    c.fail(format!("{p}.polyline"), "needs at least 2 points");
+                }
+                for (k, pair) in line.windows(2).enumerate() {
+                    let len = ((pair[1][0] - pair[0][0]).powi(2)
+                        + (pair[1][1] - pair[0][1]).powi(2))
+                    .sqrt();
+                    if !(len > 0.0) {
+                        c.fail(
+                            format!("{p}.polyline.{}", k + 1),
+                            "segment of zero length (repeated point)",
+                        );
+                    }
+                }
+            }
+        }
+        if let Some(t) = w.remove_at_s {
+            c.range(&format!("{p}.remove_at_s"), t, 0.0, 1e5, false, false);
+        }
+    }
+
+    if scene.blocks.is_empty() {
+        c.fail("blocks", "a scene needs at least one block of material");
+    }
+    for (i, b) in scene.blocks.iter().enumerate() {
+        let p = format!("blocks.{i}");
+        match (&b.rect, &b.polygon) {
+            (Some(_), Some(_)) => c.fail(&p, "give either 'rect' or 'polygon', not both"),
+            (None, None) => c.fail(&p, "a block needs a 'rect' or a 'polygon'"),
+            (Some(r), None) => check_rect(&mut c, &format!("{p}.rect"), r),
+            (None, Some(poly)) => {
+                if poly.len() < 3 {
+                    c.fail(format!("{p}.polygon"), "needs at least 3 points");
+                }
+            }
+        }
+        let (lo, hi) = b.bounds();
+        if lo[0] < d.min_m[0] - 1e-9
+            || lo[1] < d.min_m[1] - 1e-9
+            || hi[0] > d.max_m[0] + 1e-9
+            || hi[1] > d.max_m[1] + 1e-9
+        {
+            c.fail(
+                &p,
+                format!(
+                    "block [{:?} .. {:?}] is not inside the domain [{:?} .. {:?}]",
+                    lo, hi, d.min_m, d.max_m
+                ),
+            );
+        }
+        for k in 0..2 {
+            c.finite(&format!("{p}.velocity_m_s.{k}"), b.velocity_m_s[k]);
+        }
+    }
+
+    let mut names = HashSet::new();
+    for (i, probe) in scene.probes.iter().enumerate() {
+        let p = format!("probes.{i}");
+        if probe.name.is_empty()
+            || !probe
+                .name
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+        {
+            c.fail(
+                format!("{p}.name"),
+                format!(
+                    "'{}' must be non-empty and use only letters, digits, '_' and '-'",
+                    probe.name
+                ),
+            );
+        }
+        if !names.insert(probe.name.clone()) {
+            c.fail(
+                format!("{p}.name"),
+                format!("probe name '{}' is used twice", probe.name),
+            );
+        }
+        let needs_times = matches!(
+            probe.kind,
+            ProbeKind::Profile | ProbeKind::WallPressure | ProbeKind::FreeSurface
+        );
+        if needs_times && probe.times_s.is_empty() {
+            c.fail(
+                format!("{p}.times_s"),
+                format!("a {:?} probe needs at least one time", probe.kind),
+            );
+        }
+        for (k, t) in probe.times_s.iter().enumerate() {
+            // Times after time.end_s are allowed (a run shortened with --set skips them).
+            c.range(&format!("{p}.times_s.{k}"), *t, 0.0, 1e5, false, false);
+        }
+        if probe.kind == ProbeKind::Profile {
+            match probe.x_m {
+                None => c.fail(format!("{p}.x_m"), "a profile probe needs x_m"),
+                Some(x) => c.range(&format!("{p}.x_m"), x, d.min_m[0], d.max_m[0], false, false),
+            }
+        }
+        if probe.kind == ProbeKind::WallPressure && probe.y_m.is_none() {
+            c.fail(
+                format!("{p}.y_m"),
+                "a wall_pressure probe needs y_m (the wall's surface)",
+            );
+        }
+        if let Some(v) = probe.interval_s {
+            c.positive(&format!("{p}.interval_s"), v);
+        }
+        if let Some(v) = probe.bin_m {
+            c.positive(&format!("{p}.bin_m"), v);
+        }
+        if let Some(v) = probe.half_width_m {
+            c.positive(&format!("{p}.half_width_m"), v);
+        }
+        if let Some([a, b]) = probe.x_range_m {
+            if !(b > a) {
+                c.fail(
+                    format!("{p}.x_range_m"),
+                    format!("must be increasing, got [{a}, {b}]"),
+                );
+            }
+        }
+    }
+
+    // Geometry checks need a sane spacing; skip them when earlier checks failed there.
+    if c.errors.is_empty() {
+        check_geometry(&mut c, scene);
+    }
+    c.errors
+}
+
+fn check_rect(c: &mut Checker, path: &str, r: &super::Rect) {
+    for k in 0..2 {
+        if c.finite(&format!("{path}.min_m.{k}"), r.min_m[k])
+            && c.finite(&format!("{path}.max_m.{k}"), r.max_m[k])
+            && r.max_m[k] <= r.min_m[k]
+        {
+            c.fail(
+                format!("{path}.max_m.{k}"),
+                format!(
+                    "must be greater than min_m.{k} ({} <= {})",
+                    r.max_m[k], r.min_m[k]
+                ),
+            );
+        }
+    }
+}
+
+fn check_geometry(c: &mut Checker, scene: &Scene) {
+    let l = scene.numerics.particle_spacing_m;
+    let area: f64 = scene
+        .blocks
+        .iter()
+        .map(|b| {
+            let (lo, hi) = b.bounds();
+            (hi[0] - lo[0]) * (hi[1] - lo[1])
+        })
+        .sum();
+    let estimate = area / (l * l);
+    if estimate > scene.numerics.max_particles as f64 {
+        c.fail(
+            "numerics.particle_spacing_m",
+            format!(
+                "blocks would hold about {estimate:.0} particles at l = {l} m, above numerics.max_particles = {}",
+                scene.numerics.max_particles
+            ),
+        );
+        return;
+    }
+    let solid = Solid::new(scene);
+    let mut total = 0usize;
+    for (i, b) in scene.blocks.iter().enumerate() {
+        let points = lattice_points_in_block(scene, b);
+        if points.is_empty() {
+            c.fail(
+                format!("blocks.{i}"),
+                format!("holds no lattice point at l = {l} m (too small)"),
+            );
+        }
+        if let Some(&p) = points.iter().find(|p| solid.wall_at(**p).is_some()) {
+            let w = solid.wall_at(p).unwrap();
+            c.fail(
+                format!("blocks.{i}"),
+                format!(
+                    "overlaps walls.{w} at ({:.4}, {:.4}) m; blocks must lie outside walls",
+                    p[0], p[1]
+                ),
+            );
+        }
+        total += points.len();
+    }
+    for (i, a) in scene.blocks.iter().enumerate() {
+        for (j, b) in scene.blocks.iter().enumerate().skip(i + 1) {
+            let pa = lattice_points_in_block(scene, a);
+            let in_b: HashSet<(i64, i64)> = lattice_points_in_block(scene, b)
+                .iter()
+                .map(|p| ((p[0] / l).round() as i64, (p[1] / l).round() as i64))
+                .collect();
+            if pa
+                .iter()
+                .any(|p| in_b.contains(&((p[0] / l).round() as i64, (p[1] / l).round() as i64)))
+            {
+                c.fail(format!("blocks.{j}"), format!("overlaps blocks.{i}"));
+            }
+        }
+    }
+    if total as u64 > scene.numerics.max_particles {
+        c.fail(
+            "numerics.max_particles",
+            format!(
+                "the blocks hold {total} particles, above the limit {}",
+                scene.numerics.max_particles
+            ),
+        );
+    }
+}

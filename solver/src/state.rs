@@ -1,0 +1,148 @@
+//! Particle state as parallel arrays: material particles first, then wall particles,
+//! then ghost particles. Per-stage fields are allocated only when their stage runs.
+
+use crate::geometry::{Discretised, ParticleKind};
+
+/// Everything that evolves during a run.
+#[derive(Debug, Clone)]
+pub struct State {
+    /// Simulated time, s.
+    pub time_s: f64,
+    pub step: u64,
+    /// Initial lattice spacing l, m.
+    pub spacing_m: f64,
+    pub material_count: usize,
+    pub wall_count: usize,
+    pub kind: Vec<ParticleKind>,
+    /// Position, m.
+    pub position: Vec<[f64; 2]>,
+    /// Velocity, m/s (zero for solid particles).
+    pub velocity: Vec<[f64; 2]>,
+    /// Pressure, Pa.
+    pub pressure: Vec<f64>,
+    /// Particle number density n* of the last step (material and wall particles).
+    pub number_density: Vec<f64>,
+    /// Wall index of each solid particle (u32::MAX for material).
+    pub wall_of: Vec<u32>,
+    /// For ghost particles, the index of their nearest wall particle; else themselves.
+    pub mirror: Vec<u32>,
+    /// Free-surface flag of the last step (allocated with the free-surface stage).
+    pub free_surface: Vec<bool>,
+    /// Effective viscosity η, Pa·s (allocated with a rheology stage).
+    pub viscosity: Vec<f64>,
+    /// Strain-rate norm |ε|, 1/s (μ(I) only).
+    pub strain_rate: Vec<f64>,
+    /// Inertial number I (μ(I) only).
+    pub inertial_number: Vec<f64>,
+    /// Friction coefficient μ(I) (μ(I) only).
+    pub friction: Vec<f64>,
+}
+
+impl State {
+    pub fn from_discretised(d: Discretised, spacing_m: f64) -> Self {
+        let n = d.position.len();
+        let mut s = Self {
+            time_s: 0.0,
+            step: 0,
+            spacing_m,
+            material_count: d.material_count,
+            wall_count: d.wall_count,
+            kind: d.kind,
+            position: d.position,
+            velocity: d.velocity,
+            pressure: vec![0.0; n],
+            number_density: vec![0.0; n],
+            wall_of: d.wall_of,
+            mirror: (0..n as u32).collect(),
+            free_surface: Vec::new(),
+            viscosity: Vec::new(),
+            strain_rate: Vec::new(),
+            inertial_number: Vec::new(),
+            friction: Vec::new(),
+        };
+        s.assign_mirrors();
+        s
+    }
+
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Material and wall particles: those that carry neighbour lists.
+    pub fn owner_count(&self) -> usize {
+        self.material_count + self.wall_count
+    }
+
+    /// Points each ghost particle at its nearest wall particle (ties: lowest index).
+    pub fn assign_mirrors(&mut self) {
+        let walls = self.material_count..self.owner_count();
+        let l2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+        // Bucket wall particles on a coarse grid to keep this O(n).
+        let cell = 4.0 * self.spacing_m;
+        let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        let key = |p: [f64; 2]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+        for w in walls.clone() {
+            grid.entry(key(self.position[w])).or_default().push(w);
+        }
+        for g in self.owner_count()..self.len() {
+            let p = self.position[g];
+            let (kx, ky) = key(p);
+            let mut best: Option<(f64, usize)> = None;
+            let mut reach = 1;
+            while best.is_none() && reach < 64 {
+                for dy in -reach..=reach {
+                    for dx in -reach..=reach {
+                        for &w in grid
+                            .get(&(kx + dx, ky + dy))
+                            .map(|v| v.as_slice())
+                            .unwrap_or(&[])
+                        {
+                            let d = l2(p, self.position[w]);
+                            if best.is_none_or(|(bd, bw)| d < bd || (d == bd && w < bw)) {
+                                best = Some((d, w));
+                            }
+                        }
+                    }
+                }
+                reach *= 2;
+            }
+            self.mirror[g] = best.map_or(g as u32, |(_, w)| w as u32);
+        }
+    }
+
+    /// Removes every solid particle of the given walls (gates being lifted).
+    pub fn remove_walls(&mut self, removed: &[usize]) {
+        let keep: Vec<bool> = (0..self.len())
+            .map(|i| i < self.material_count || !removed.contains(&(self.wall_of[i] as usize)))
+            .collect();
+        let walls_kept = (self.material_count..self.owner_count())
+            .filter(|&i| keep[i])
+            .count();
+        macro_rules! retain {
+            ($v:expr) => {
+                if !$v.is_empty() {
+                    let mut k = keep.iter();
+                    $v.retain(|_| *k.next().unwrap());
+                }
+            };
+        }
+        retain!(self.kind);
+        retain!(self.position);
+        retain!(self.velocity);
+        retain!(self.pressure);
+        retain!(self.number_density);
+        retain!(self.wall_of);
+        retain!(self.free_surface);
+        retain!(self.viscosity);
+        retain!(self.strain_rate);
+        retain!(self.inertial_number);
+        retain!(self.friction);
+        self.wall_count = walls_kept;
+        self.mirror = (0..self.len() as u32).collect();
+        self.assign_mirrors();
+    }
+}

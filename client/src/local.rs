@@ -45,13 +45,7 @@ impl RunObserver for Reporter {
     }
 }
 
-pub fn run(
-    scene_path: &Path,
-    out: &Path,
-    threads: Option<usize>,
-    set: &[String],
-    json: bool,
-) -> ExitCode {
+pub fn run(scene_path: &Path, out: &Path, threads: Option<usize>, set: &[String], json: bool) -> ExitCode {
     let loaded = match load_scene_file(scene_path, set) {
         Ok(l) => l,
         Err(errors) => {
@@ -70,19 +64,11 @@ pub fn run(
     }
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = ProgressBar::new(1000);
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}").expect("valid template"),
-        );
+        bar.set_style(ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}").expect("valid template"));
         bar
     });
-    let mut reporter = Reporter {
-        bar,
-        last_line: Instant::now(),
-    };
-    let options = RunOptions {
-        threads,
-        ..Default::default()
-    };
+    let mut reporter = Reporter { bar, last_line: Instant::now() };
+    let options = RunOptions { threads, ..Default::default() };
     let manifest = match run_scene(&loaded.scene, out, &options, &cancel, &mut reporter) {
         Ok(m) => m,
         Err(e) => {
@@ -94,10 +80,7 @@ pub fn run(
         bar.finish_and_clear();
     }
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&manifest).expect("manifest serialises")
-        );
+        println!("{}", serde_json::to_string_pretty(&manifest).expect("manifest serialises"));
     } else {
         println!("{}", manifest.message);
         println!(
@@ -127,20 +110,13 @@ pub fn validate(scene_path: &Path, set: &[String], json: bool) -> ExitCode {
                     serde_json::json!({"valid": true, "scene": loaded.scene, "sha256": loaded.scene.sha256()})
                 );
             } else {
-                println!(
-                    "{}: valid (sha256 {})",
-                    scene_path.display(),
-                    loaded.scene.sha256()
-                );
+                println!("{}: valid (sha256 {})", scene_path.display(), loaded.scene.sha256());
             }
             ExitCode::SUCCESS
         }
         Err(errors) => {
             if json {
-                println!(
-                    "{}",
-                    serde_json::json!({"valid": false, "errors": errors.0})
-                );
+                println!("{}", serde_json::json!({"valid": false, "errors": errors.0}));
             } else {
                 eprintln!("{errors}");
                 eprintln!("{} error(s)", errors.0.len());

@@ -7,11 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "grainflow",
-    version,
-    about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)"
-)]
+#[command(name = "grainflow", version, about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -48,13 +44,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run {
-            scene,
-            out,
-            threads,
-            set,
-            json,
-        } => local::run(&scene, &out, threads, &set, json),
+        Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
     }
 }

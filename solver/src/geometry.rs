@@ -42,30 +42,17 @@ impl Shape {
         match &self.kind {
             ShapeKind::Rect { min, max } => {
                 if p[0] >= min[0] && p[0] <= max[0] && p[1] >= min[1] && p[1] <= max[1] {
-                    let d = (p[0] - min[0])
-                        .min(max[0] - p[0])
-                        .min(p[1] - min[1])
-                        .min(max[1] - p[1]);
+                    let d = (p[0] - min[0]).min(max[0] - p[0]).min(p[1] - min[1]).min(max[1] - p[1]);
                     Some(d)
                 } else {
                     None
                 }
             }
-            ShapeKind::Band {
-                a,
-                tangent,
-                normal,
-                length,
-                thickness,
-            } => {
+            ShapeKind::Band { a, tangent, normal, length, thickness } => {
                 let r = [p[0] - a[0], p[1] - a[1]];
                 let s = r[0] * tangent[0] + r[1] * tangent[1];
                 let h = r[0] * normal[0] + r[1] * normal[1];
-                if s >= -thickness && s <= length + thickness && h >= 0.0 && h <= *thickness {
-                    Some(h)
-                } else {
-                    None
-                }
+                if s >= -thickness && s <= length + thickness && h >= 0.0 && h <= *thickness { Some(h) } else { None }
             }
         }
     }
@@ -79,14 +66,7 @@ impl Solid {
         for (i, w) in scene.walls.iter().enumerate() {
             let is_gate = w.remove_at_s.is_some();
             if let Some(r) = &w.rect {
-                shapes.push(Shape {
-                    wall: i,
-                    is_gate,
-                    kind: ShapeKind::Rect {
-                        min: r.min_m,
-                        max: r.max_m,
-                    },
-                });
+                shapes.push(Shape { wall: i, is_gate, kind: ShapeKind::Rect { min: r.min_m, max: r.max_m } });
             }
             if let Some(line) = &w.polyline {
                 for pair in line.windows(2) {
@@ -104,21 +84,12 @@ impl Solid {
                     shapes.push(Shape {
                         wall: i,
                         is_gate,
-                        kind: ShapeKind::Band {
-                            a,
-                            tangent,
-                            normal,
-                            length,
-                            thickness,
-                        },
+                        kind: ShapeKind::Band { a, tangent, normal, length, thickness },
                     });
                 }
             }
         }
-        Self {
-            shapes,
-            spacing_m: l,
-        }
+        Self { shapes, spacing_m: l }
     }
 
     /// The wall whose solid contains `p` (permanent walls win over gates).
@@ -152,13 +123,7 @@ impl Solid {
         for s in &self.shapes {
             let corners: Vec<[f64; 2]> = match &s.kind {
                 ShapeKind::Rect { min, max } => vec![*min, *max],
-                ShapeKind::Band {
-                    a,
-                    tangent,
-                    normal,
-                    length,
-                    thickness,
-                } => {
+                ShapeKind::Band { a, tangent, normal, length, thickness } => {
                     let mut v = Vec::new();
                     for (ss, hh) in [
                         (-thickness, 0.0),
@@ -166,10 +131,7 @@ impl Solid {
                         (length + thickness, 0.0),
                         (length + thickness, *thickness),
                     ] {
-                        v.push([
-                            a[0] + ss * tangent[0] + hh * normal[0],
-                            a[1] + ss * tangent[1] + hh * normal[1],
-                        ]);
+                        v.push([a[0] + ss * tangent[0] + hh * normal[0], a[1] + ss * tangent[1] + hh * normal[1]]);
                     }
                     v
                 }
@@ -221,9 +183,7 @@ fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
     let mut j = poly.len() - 1;
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[j]);
-        if (a[1] > p[1]) != (b[1] > p[1])
-            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
-        {
+        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0] {
             inside = !inside;
         }
         j = i;
@@ -250,14 +210,9 @@ impl Block {
 
     fn contains(&self, p: [f64; 2]) -> bool {
         if let Some(r) = &self.rect {
-            return p[0] > r.min_m[0]
-                && p[0] < r.max_m[0]
-                && p[1] > r.min_m[1]
-                && p[1] < r.max_m[1];
+            return p[0] > r.min_m[0] && p[0] < r.max_m[0] && p[1] > r.min_m[1] && p[1] < r.max_m[1];
         }
-        self.polygon
-            .as_ref()
-            .is_some_and(|poly| poly.len() >= 3 && point_in_polygon(p, poly))
+        self.polygon.as_ref().is_some_and(|poly| poly.len() >= 3 && point_in_polygon(p, poly))
     }
 }
 
@@ -269,23 +224,13 @@ pub fn lattice_points_in_block(scene: &Scene, block: &Block) -> Vec<[f64; 2]> {
     if !(lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite()) {
         return Vec::new();
     }
-    let (i0, i1) = (
-        lattice_index(d.min_m[0], l, lo[0]) - 1,
-        lattice_index(d.min_m[0], l, hi[0]) + 1,
-    );
-    let (j0, j1) = (
-        lattice_index(d.min_m[1], l, lo[1]) - 1,
-        lattice_index(d.min_m[1], l, hi[1]) + 1,
-    );
+    let (i0, i1) = (lattice_index(d.min_m[0], l, lo[0]) - 1, lattice_index(d.min_m[0], l, hi[0]) + 1);
+    let (j0, j1) = (lattice_index(d.min_m[1], l, lo[1]) - 1, lattice_index(d.min_m[1], l, hi[1]) + 1);
     let mut points = Vec::new();
     for j in j0..=j1 {
         for i in i0..=i1 {
-            let p = [
-                lattice_coord(d.min_m[0], l, i),
-                lattice_coord(d.min_m[1], l, j),
-            ];
-            let inside_domain =
-                p[0] > d.min_m[0] && p[0] < d.max_m[0] && p[1] > d.min_m[1] && p[1] < d.max_m[1];
+            let p = [lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)];
+            let inside_domain = p[0] > d.min_m[0] && p[0] < d.max_m[0] && p[1] > d.min_m[1] && p[1] < d.max_m[1];
             if inside_domain && block.contains(p) {
                 points.push(p);
             }
@@ -316,42 +261,22 @@ pub fn discretise(scene: &Scene) -> Discretised {
     let mut wall_of = vec![u32::MAX; material_count];
 
     let Some((lo, hi)) = solid.bounds() else {
-        return Discretised {
-            position,
-            velocity,
-            kind,
-            wall_of,
-            material_count,
-            wall_count: 0,
-        };
+        return Discretised { position, velocity, kind, wall_of, material_count, wall_count: 0 };
     };
     let nx_periodic = ((d.max_m[0] - d.min_m[0]) / l).round() as i64;
     let (i0, i1) = if periodic {
         (0, nx_periodic - 1)
     } else {
-        (
-            lattice_index(d.min_m[0], l, lo[0]) - 1,
-            lattice_index(d.min_m[0], l, hi[0]) + 1,
-        )
+        (lattice_index(d.min_m[0], l, lo[0]) - 1, lattice_index(d.min_m[0], l, hi[0]) + 1)
     };
-    let (j0, j1) = (
-        lattice_index(d.min_m[1], l, lo[1]) - 1,
-        lattice_index(d.min_m[1], l, hi[1]) + 1,
-    );
+    let (j0, j1) = (lattice_index(d.min_m[1], l, lo[1]) - 1, lattice_index(d.min_m[1], l, hi[1]) + 1);
     let wrap = |i: i64| {
-        if periodic {
-            i.rem_euclid(nx_periodic)
-        } else {
-            i
-        }
+        if periodic { i.rem_euclid(nx_periodic) } else { i }
     };
     let mut cells: HashMap<(i64, i64), usize> = HashMap::new();
     for j in j0..=j1 {
         for i in i0..=i1 {
-            let p = [
-                lattice_coord(d.min_m[0], l, i),
-                lattice_coord(d.min_m[1], l, j),
-            ];
+            let p = [lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)];
             if let Some(w) = solid.wall_at(p) {
                 cells.insert((i, j), w);
             }
@@ -380,24 +305,10 @@ pub fn discretise(scene: &Scene) -> Discretised {
     }
     let wall_count = walls.len();
     for ((i, j), w) in walls.into_iter().chain(ghosts) {
-        position.push([
-            lattice_coord(d.min_m[0], l, i),
-            lattice_coord(d.min_m[1], l, j),
-        ]);
+        position.push([lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)]);
         velocity.push([0.0, 0.0]);
-        kind.push(if kind.len() - material_count < wall_count {
-            ParticleKind::Wall
-        } else {
-            ParticleKind::Ghost
-        });
+        kind.push(if kind.len() - material_count < wall_count { ParticleKind::Wall } else { ParticleKind::Ghost });
         wall_of.push(w as u32);
     }
-    Discretised {
-        position,
-        velocity,
-        kind,
-        wall_of,
-        material_count,
-        wall_count,
-    }
+    Discretised { position, velocity, kind, wall_of, material_count, wall_count }
 }

@@ -24,11 +24,7 @@ pub struct GuardTrip {
 
 impl std::fmt::Display for GuardTrip {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "guard '{}' tripped at step {} (t = {:.6} s)",
-            self.guard, self.step, self.time_s
-        )?;
+        write!(f, "guard '{}' tripped at step {} (t = {:.6} s)", self.guard, self.step, self.time_s)?;
         if let Some(p) = self.particle {
             write!(f, ", particle {p}")?;
         }

@@ -54,11 +54,7 @@ impl NeighbourList {
     /// Mean neighbour count per owner particle.
     pub fn mean_count(&self) -> f64 {
         let owners = self.start.len().saturating_sub(1);
-        if owners == 0 {
-            0.0
-        } else {
-            self.index.len() as f64 / owners as f64
-        }
+        if owners == 0 { 0.0 } else { self.index.len() as f64 / owners as f64 }
     }
 
     /// Rebuilds the lists for owners `0..owners` against all `position`s.
@@ -121,48 +117,43 @@ impl NeighbourList {
         let mut chunks = std::mem::take(&mut self.chunks);
         let chunk_count = owners.div_ceil(CHUNK);
         chunks.resize_with(chunk_count, Default::default);
-        chunks
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(ci, (counts, list))| {
-                counts.clear();
-                list.clear();
-                for i in ci * CHUNK..((ci + 1) * CHUNK).min(owners) {
-                    let before = list.len();
-                    let c = cell_of[i] as usize;
-                    let (cx, cy) = ((c % nx) as i64, (c / nx) as i64);
-                    let pi = position[i];
-                    for dy in -1..=1i64 {
-                        let y = cy + dy;
-                        if y < 0 || y >= ny as i64 {
+        chunks.par_iter_mut().enumerate().for_each(|(ci, (counts, list))| {
+            counts.clear();
+            list.clear();
+            for i in ci * CHUNK..((ci + 1) * CHUNK).min(owners) {
+                let before = list.len();
+                let c = cell_of[i] as usize;
+                let (cx, cy) = ((c % nx) as i64, (c / nx) as i64);
+                let pi = position[i];
+                for dy in -1..=1i64 {
+                    let y = cy + dy;
+                    if y < 0 || y >= ny as i64 {
+                        continue;
+                    }
+                    for dx in -1..=1i64 {
+                        let mut x = cx + dx;
+                        // Validation keeps periodic domains at least 3 cells wide, so the
+                        // wrapped cells are distinct.
+                        if periodic {
+                            x = x.rem_euclid(nx as i64);
+                        } else if x < 0 || x >= nx as i64 {
                             continue;
                         }
-                        for dx in -1..=1i64 {
-                            let mut x = cx + dx;
-                            // Validation keeps periodic domains at least 3 cells wide, so the
-                            // wrapped cells are distinct.
-                            if periodic {
-                                x = x.rem_euclid(nx as i64);
-                            } else if x < 0 || x >= nx as i64 {
+                        let cell = (y as usize) * nx + x as usize;
+                        for &j in &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize] {
+                            if j as usize == i {
                                 continue;
                             }
-                            let cell = (y as usize) * nx + x as usize;
-                            for &j in
-                                &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize]
-                            {
-                                if j as usize == i {
-                                    continue;
-                                }
-                                let d = space.delta(pi, position[j as usize]);
-                                if d[0] * d[0] + d[1] * d[1] < r2 {
-                                    list.push(j);
-                                }
+                            let d = space.delta(pi, position[j as usize]);
+                            if d[0] * d[0] + d[1] * d[1] < r2 {
+                                list.push(j);
                             }
                         }
                     }
-                    counts.push(list.len() - before);
                 }
-            });
+                counts.push(list.len() - before);
+            }
+        });
         self.start.clear();
         self.start.reserve(owners + 1);
         self.start.push(0);

@@ -11,7 +11,7 @@ use crate::reduce;
 use crate::scene::{NoiseControl, RheologyKind, Scene, ViscousSolver};
 use crate::stages::viscous::{Viscous, ViscousReport, explicit_limit};
 use crate::stages::{
-    StageContext, copy_to_ghosts, mu_i, number_density, pressure, pressure_gradient, strain_rate,
+    StageContext, copy_to_ghosts, mu_i, number_density, pressure, pressure_gradient, strain_rate, wall_velocity,
 };
 use crate::state::State;
 use crate::timestep::{self, StepLimit};
@@ -94,6 +94,8 @@ pub struct Simulation {
     active_gates: Vec<bool>,
     timers: Vec<StageTime>,
     position_star: Vec<[f64; 2]>,
+    confining_pressure: Vec<f64>,
+    solid_velocity: Vec<[f64; 2]>,
     velocity_star: Vec<[f64; 2]>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
@@ -111,6 +113,7 @@ const T_SMOOTH: usize = 7;
 const T_GRADIENT: usize = 8;
 const T_INTEGRATE: usize = 9;
 const T_GUARDS: usize = 10;
+const T_WALL: usize = 11;
 
 impl Simulation {
     /// Builds particles and the pipeline of a validated scene.
@@ -119,11 +122,7 @@ impl Simulation {
         let lattice = LatticeConstants::new(l, scene.support_radius_m());
         let mut state = State::from_discretised(discretise(scene), l);
         let n = state.len();
-        let gravity = scene
-            .physics
-            .gravity
-            .as_ref()
-            .map(|_| scene.gravity_vector());
+        let gravity = scene.physics.gravity.as_ref().map(|_| scene.gravity_vector());
         let rheology = match scene.physics.rheology {
             RheologyKind::MuI => Some(Rheology::MuI(scene.mu_i.clone().expect("validated"))),
             RheologyKind::Newtonian => Some(Rheology::Newtonian),
@@ -137,49 +136,31 @@ impl Simulation {
                 state.friction = vec![0.0; n];
             }
             Some(Rheology::Newtonian) => {
-                state.viscosity =
-                    vec![scene.newtonian.as_ref().expect("validated").viscosity_pa_s; n];
+                state.viscosity = vec![scene.newtonian.as_ref().expect("validated").viscosity_pa_s; n];
             }
             None => {}
         }
-        let free_surface_beta = scene
-            .physics
-            .free_surface
-            .then_some(scene.numerics.free_surface_beta);
+        let free_surface_beta = scene.physics.free_surface.then_some(scene.numerics.free_surface_beta);
         if free_surface_beta.is_some() {
             state.free_surface = vec![false; state.material_count];
         }
         let smoothing_blend = match scene.physics.noise_control {
-            NoiseControl::PressureSmoothing => {
-                Some(scene.pressure_smoothing.as_ref().map_or(0.5, |p| p.blend))
-            }
+            NoiseControl::PressureSmoothing => Some(scene.pressure_smoothing.as_ref().map_or(0.5, |p| p.blend)),
             NoiseControl::None => None,
         };
         let viscous = rheology.as_ref().map(|_| {
             let nm = &scene.numerics;
-            Viscous::new(
-                nm.viscous_solver,
-                nm.viscosity_mean,
-                nm.cg_tolerance,
-                nm.cg_max_iterations,
-            )
+            Viscous::new(nm.viscous_solver, nm.viscosity_mean, nm.cg_tolerance, nm.cg_max_iterations)
         });
-        let mut gates: Vec<(f64, usize)> = scene
-            .walls
-            .iter()
-            .enumerate()
-            .filter_map(|(i, w)| w.remove_at_s.map(|t| (t, i)))
-            .collect();
+        let mut gates: Vec<(f64, usize)> =
+            scene.walls.iter().enumerate().filter_map(|(i, w)| w.remove_at_s.map(|t| (t, i))).collect();
         gates.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut active_gates = vec![false; scene.walls.len()];
         for (_, w) in &gates {
             active_gates[*w] = true;
         }
         let space = Space {
-            period_x_m: scene
-                .physics
-                .periodic_x
-                .then(|| scene.domain.max_m[0] - scene.domain.min_m[0]),
+            period_x_m: scene.physics.periodic_x.then(|| scene.domain.max_m[0] - scene.domain.min_m[0]),
             min_m: scene.domain.min_m,
         };
         let density = scene.material.density_kg_m3;
@@ -197,11 +178,9 @@ impl Simulation {
             "pressure_gradient",
             "integrate",
             "guards",
+            "wall_no_slip",
         ] {
-            timers.push(StageTime {
-                name: name.to_string(),
-                ..Default::default()
-            });
+            timers.push(StageTime { name: name.to_string(), ..Default::default() });
         }
         let rheology_name = match &rheology {
             Some(Rheology::MuI(_)) => "mu_i_rheology",
@@ -221,10 +200,7 @@ impl Simulation {
             scene: scene.clone(),
             state,
             lattice,
-            stats: RunStatistics {
-                dt_min_s: f64::INFINITY,
-                ..Default::default()
-            },
+            stats: RunStatistics { dt_min_s: f64::INFINITY, ..Default::default() },
             gravity_work_j_per_m: 0.0,
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
@@ -240,6 +216,8 @@ impl Simulation {
             active_gates,
             timers,
             position_star: Vec::new(),
+            confining_pressure: Vec::new(),
+            solid_velocity: Vec::new(),
             velocity_star: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
@@ -248,14 +226,14 @@ impl Simulation {
 
     /// Names of the stages this scene's pipeline runs, in order.
     pub fn stage_names(&self) -> Vec<String> {
-        self.active_timer_slots()
-            .into_iter()
-            .map(|i| self.timers[i].name.clone())
-            .collect()
+        self.active_timer_slots().into_iter().map(|i| self.timers[i].name.clone()).collect()
     }
 
     fn active_timer_slots(&self) -> Vec<usize> {
         let mut slots = vec![T_NEIGHBOURS];
+        if self.viscous.is_some() {
+            slots.push(T_WALL);
+        }
         if matches!(self.rheology, Some(Rheology::MuI(_))) {
             slots.push(T_STRAIN);
             slots.push(T_RHEOLOGY);
@@ -276,10 +254,7 @@ impl Simulation {
 
     /// Wall time per stage so far (only stages that run).
     pub fn stage_times(&self) -> Vec<StageTime> {
-        self.active_timer_slots()
-            .into_iter()
-            .map(|i| self.timers[i].clone())
-            .collect()
+        self.active_timer_slots().into_iter().map(|i| self.timers[i].clone()).collect()
     }
 
     /// Mass of one particle per metre of depth, kg/m.
@@ -315,11 +290,7 @@ impl Simulation {
         let n0 = self.lattice.n0;
 
         // Gates whose time has come are removed before the step.
-        while self
-            .gates
-            .first()
-            .is_some_and(|g| g.0 <= self.state.time_s + 1e-12)
-        {
+        while self.gates.first().is_some_and(|g| g.0 <= self.state.time_s + 1e-12) {
             let (_, wall) = self.gates.remove(0);
             self.active_gates[wall] = false;
             self.state.remove_walls(&[wall]);
@@ -328,24 +299,36 @@ impl Simulation {
         let owners = self.state.owner_count();
 
         self.timed(T_NEIGHBOURS, |s| {
-            s.neighbours
-                .build(&s.state.position, owners, re + SKIN_SPACINGS * l, s.space);
+            s.neighbours.build(&s.state.position, owners, re + SKIN_SPACINGS * l, s.space);
         });
 
-        // Rheology at r^k, u^k, p^k.
-        if let Some(Rheology::MuI(params)) = &self.rheology {
-            let params = params.clone();
-            self.timed(T_STRAIN, |s| {
-                let ctx = StageContext {
-                    lattice: &s.lattice,
-                    space: s.space,
-                    neighbours: &s.neighbours,
-                };
-                strain_rate::strain_rate_norm(
+        // No-slip velocity of the solids, then the rheology at r^k, u^k, p^k.
+        if self.viscous.is_some() {
+            self.timed(T_WALL, |s| {
+                let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+                wall_velocity::mirror_velocity(
                     &ctx,
                     &s.state.position,
                     &s.state.velocity,
+                    material,
+                    owners,
+                    &s.state.mirror,
+                    &mut s.solid_velocity,
+                );
+            });
+        }
+        if let Some(Rheology::MuI(params)) = &self.rheology {
+            let params = params.clone();
+            self.timed(T_STRAIN, |s| {
+                let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+                s.confining_pressure.resize(owners, 0.0);
+                strain_rate::strain_rate_norm(
+                    &ctx,
+                    &s.state.position,
+                    &s.solid_velocity,
+                    &s.state.pressure,
                     &mut s.state.strain_rate[..owners],
+                    &mut s.confining_pressure,
                 );
             });
             self.timed(T_RHEOLOGY, |s| {
@@ -353,7 +336,7 @@ impl Simulation {
                 mu_i::apply(
                     &params,
                     density,
-                    &st.pressure,
+                    &s.confining_pressure[..owners],
                     &st.strain_rate,
                     &mut st.inertial_number[..owners],
                     &mut st.friction[..owners],
@@ -367,9 +350,7 @@ impl Simulation {
         // Time step.
         let viscous_limit = match &self.viscous {
             Some(v) if v.treatment == ViscousSolver::Explicit => {
-                let nu = reduce::max_by(material, |i| self.state.viscosity[i])
-                    .map_or(0.0, |(_, v)| v)
-                    / density;
+                let nu = reduce::max_by(material, |i| self.state.viscosity[i]).map_or(0.0, |(_, v)| v) / density;
                 explicit_limit(self.lattice.laplacian_max_eigenvalue, nu)
             }
             _ => f64::INFINITY,
@@ -391,8 +372,7 @@ impl Simulation {
 
         // Predictor: ũ = u + g Δt, then the viscous term.
         self.velocity_star.clear();
-        self.velocity_star
-            .extend_from_slice(&self.state.velocity[..material]);
+        self.velocity_star.extend_from_slice(&self.state.velocity[..material]);
         let mut viscous_report = None;
         self.timed(T_VISCOUS, |s| {
             if let Some(g) = s.gravity {
@@ -402,11 +382,7 @@ impl Simulation {
                 }
             }
             if let Some(v) = s.viscous.as_mut() {
-                let ctx = StageContext {
-                    lattice: &s.lattice,
-                    space: s.space,
-                    neighbours: &s.neighbours,
-                };
+                let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
                 viscous_report = Some(v.advance(
                     &ctx,
                     &s.state.position,
@@ -414,6 +390,7 @@ impl Simulation {
                     material,
                     dt,
                     density,
+                    &s.solid_velocity,
                     &mut s.velocity_star,
                 ));
             }
@@ -435,32 +412,17 @@ impl Simulation {
         if 2.0 * max_star * dt > SKIN_SPACINGS * l {
             self.stats.neighbour_rebuilds += 1;
             self.timed(T_NEIGHBOURS, |s| {
-                s.neighbours
-                    .build(&s.position_star, owners, re + SKIN_SPACINGS * l, s.space);
+                s.neighbours.build(&s.position_star, owners, re + SKIN_SPACINGS * l, s.space);
             });
         }
 
         self.timed(T_DENSITY, |s| {
-            let ctx = StageContext {
-                lattice: &s.lattice,
-                space: s.space,
-                neighbours: &s.neighbours,
-            };
-            number_density::number_density(
-                &ctx,
-                &s.position_star,
-                &mut s.state.number_density[..owners],
-            );
+            let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+            number_density::number_density(&ctx, &s.position_star, &mut s.state.number_density[..owners]);
         });
         self.timed(T_EOS, |s| {
             let st = &mut s.state;
-            pressure::equation_of_state(
-                &st.number_density[..owners],
-                n0,
-                density,
-                c0,
-                &mut st.pressure[..owners],
-            );
+            pressure::equation_of_state(&st.number_density[..owners], n0, density, c0, &mut st.pressure[..owners]);
         });
         if let Some(beta) = self.free_surface_beta {
             self.timed(T_FREE, |s| {
@@ -476,30 +438,15 @@ impl Simulation {
         }
         if let Some(blend) = self.smoothing_blend {
             self.timed(T_SMOOTH, |s| {
-                let ctx = StageContext {
-                    lattice: &s.lattice,
-                    space: s.space,
-                    neighbours: &s.neighbours,
-                };
-                pressure::smooth(
-                    &ctx,
-                    &s.position_star,
-                    &s.state.free_surface,
-                    blend,
-                    material,
-                    &mut s.state.pressure,
-                );
+                let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+                pressure::smooth(&ctx, &s.position_star, &s.state.free_surface, blend, material, &mut s.state.pressure);
             });
         }
         copy_to_ghosts(&mut self.state.pressure, &self.state.mirror, owners);
 
         // Corrector.
         self.timed(T_GRADIENT, |s| {
-            let ctx = StageContext {
-                lattice: &s.lattice,
-                space: s.space,
-                neighbours: &s.neighbours,
-            };
+            let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
             pressure_gradient::correct_velocity(
                 &ctx,
                 s.scene.numerics.pressure_gradient,
@@ -520,9 +467,7 @@ impl Simulation {
             })
             .map_or(0.0, |(_, v)| v);
             let g = s.gravity.unwrap_or([0.0, 0.0]);
-            let work = s.particle_mass_kg_per_m
-                * dt
-                * reduce::sum(material, |i| g[0] * new[i][0] + g[1] * new[i][1]);
+            let work = s.particle_mass_kg_per_m * dt * reduce::sum(material, |i| g[0] * new[i][0] + g[1] * new[i][1]);
             st.velocity[..material].copy_from_slice(new);
             let period = s.space.period_x_m;
             let xmin = s.space.min_m[0];
@@ -544,12 +489,7 @@ impl Simulation {
                 (u[0] * u[0] + u[1] * u[1]).sqrt()
             })
             .map_or(0.0, |(_, v)| v);
-            (
-                max_accel,
-                max_speed,
-                kinetic_energy(st, s.particle_mass_kg_per_m),
-                work,
-            )
+            (max_accel, max_speed, kinetic_energy(st, s.particle_mass_kg_per_m), work)
         });
         self.last_max_acceleration = max_accel;
         self.gravity_work_j_per_m += work;
@@ -565,9 +505,7 @@ impl Simulation {
         st.dt_min_s = st.dt_min_s.min(dt);
         st.dt_max_s = st.dt_max_s.max(dt);
         st.dt_mean_s += (dt - st.dt_mean_s) / st.steps as f64;
-        *st.dt_limits
-            .entry(format!("{limit:?}").to_lowercase())
-            .or_insert(0) += 1;
+        *st.dt_limits.entry(format!("{limit:?}").to_lowercase()).or_insert(0) += 1;
         st.max_compression = st.max_compression.max(compression.0);
         st.max_density_deviation = st.max_density_deviation.max(compression.1);
         st.max_speed_m_s = st.max_speed_m_s.max(max_speed);
@@ -594,21 +532,17 @@ impl Simulation {
     fn check_guards(&self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
         let st = &self.state;
         let material = st.material_count;
-        let trip = |guard: &str,
-                    particle: Option<usize>,
-                    quantity: &str,
-                    value: f64,
-                    limit: f64,
-                    cause: &str| GuardTrip {
-            guard: guard.to_string(),
-            step: st.step,
-            time_s: st.time_s,
-            particle,
-            quantity: quantity.to_string(),
-            value,
-            limit,
-            likely_cause: cause.to_string(),
-        };
+        let trip =
+            |guard: &str, particle: Option<usize>, quantity: &str, value: f64, limit: f64, cause: &str| GuardTrip {
+                guard: guard.to_string(),
+                step: st.step,
+                time_s: st.time_s,
+                particle,
+                quantity: quantity.to_string(),
+                value,
+                limit,
+                likely_cause: cause.to_string(),
+            };
         if let Some(i) = reduce::find_first(material, |i| {
             !(st.position[i][0].is_finite()
                 && st.position[i][1].is_finite()
@@ -616,11 +550,8 @@ impl Simulation {
                 && st.velocity[i][1].is_finite()
                 && st.pressure[i].is_finite())
         }) {
-            let value = if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() {
-                st.pressure[i]
-            } else {
-                f64::NAN
-            };
+            let value =
+                if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() { st.pressure[i] } else { f64::NAN };
             return Err(trip(
                 "non_finite",
                 Some(i),
@@ -633,10 +564,8 @@ impl Simulation {
         let c0 = self.scene.numerics.sound_speed_m_s;
         let speed_limit = self.scene.guards.max_mach * c0;
         if max_speed > speed_limit {
-            let (i, v) = reduce::max_by(material, |i| {
-                (st.velocity[i][0].powi(2) + st.velocity[i][1].powi(2)).sqrt()
-            })
-            .unwrap();
+            let (i, v) =
+                reduce::max_by(material, |i| (st.velocity[i][0].powi(2) + st.velocity[i][1].powi(2)).sqrt()).unwrap();
             return Err(trip(
                 "speed",
                 Some(i),
@@ -650,32 +579,22 @@ impl Simulation {
         let periodic = self.space.period_x_m.is_some();
         if let Some(i) = reduce::find_first(material, |i| {
             let p = st.position[i];
-            (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0]))
-                || p[1] < d.min_m[1]
-                || p[1] > d.max_m[1]
+            (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0])) || p[1] < d.min_m[1] || p[1] > d.max_m[1]
         }) {
             let p = st.position[i];
             return Err(trip(
                 "left_domain",
                 Some(i),
-                &format!(
-                    "position ({:.4}, {:.4}) m outside the domain; distance",
-                    p[0], p[1]
-                ),
+                &format!("position ({:.4}, {:.4}) m outside the domain; distance", p[0], p[1]),
                 distance_outside(p, d.min_m, d.max_m, periodic),
                 0.0,
                 "the domain is too small for the flow, or a pressure spike ejected the particle (Δt too large or c0 too low)",
             ));
         }
-        if let Some(i) = reduce::find_first(material, |i| {
-            self.solid
-                .crossed_wall(st.position[i], &self.active_gates)
-                .is_some()
-        }) {
-            let w = self
-                .solid
-                .crossed_wall(st.position[i], &self.active_gates)
-                .unwrap();
+        if let Some(i) =
+            reduce::find_first(material, |i| self.solid.crossed_wall(st.position[i], &self.active_gates).is_some())
+        {
+            let w = self.solid.crossed_wall(st.position[i], &self.active_gates).unwrap();
             let p = st.position[i];
             return Err(trip(
                 "crossed_wall",
@@ -692,8 +611,7 @@ impl Simulation {
         let n0 = self.lattice.n0;
         let free = &st.free_surface;
         let interior = |i: usize| !free.get(i).copied().unwrap_or(false);
-        let (ci, compression) =
-            reduce::max_by(material, |i| st.number_density[i] / n0 - 1.0).unwrap_or((0, 0.0));
+        let (ci, compression) = reduce::max_by(material, |i| st.number_density[i] / n0 - 1.0).unwrap_or((0, 0.0));
         if compression > self.scene.guards.max_compression {
             return Err(trip(
                 "compression",
@@ -704,14 +622,9 @@ impl Simulation {
                 "c0 too low (the weakly-compressible limit is exceeded) or Δt too large: raise numerics.sound_speed_m_s or lower numerics.dt_s",
             ));
         }
-        let deviation = reduce::max_by(material, |i| {
-            if interior(i) {
-                (st.number_density[i] / n0 - 1.0).abs()
-            } else {
-                0.0
-            }
-        })
-        .map_or(0.0, |(_, v)| v);
+        let deviation =
+            reduce::max_by(material, |i| if interior(i) { (st.number_density[i] / n0 - 1.0).abs() } else { 0.0 })
+                .map_or(0.0, |(_, v)| v);
         Ok((compression.max(0.0), deviation))
     }
 }
@@ -726,10 +639,7 @@ fn distance_outside(p: [f64; 2], lo: [f64; 2], hi: [f64; 2], periodic: bool) -> 
 
 /// Σ ½ m |u|² over material particles, J per metre of depth.
 pub fn kinetic_energy(state: &State, mass: f64) -> f64 {
-    0.5 * mass
-        * reduce::sum(state.material_count, |i| {
-            state.velocity[i][0].powi(2) + state.velocity[i][1].powi(2)
-        })
+    0.5 * mass * reduce::sum(state.material_count, |i| state.velocity[i][0].powi(2) + state.velocity[i][1].powi(2))
 }
 
 /// Starts material particles at the hydrostatic pressure of the lattice column above
@@ -742,10 +652,7 @@ fn initial_hydrostatic_pressure(state: &mut State, density: f64, gravity_normal:
     let mut columns: std::collections::HashMap<i64, Vec<(f64, usize)>> = Default::default();
     for i in 0..state.material_count {
         let p = state.position[i];
-        columns
-            .entry((p[0] / l).round() as i64)
-            .or_default()
-            .push((p[1], i));
+        columns.entry((p[0] / l).round() as i64).or_default().push((p[1], i));
     }
     for particles in columns.values_mut() {
         particles.sort_by(|a, b| b.0.total_cmp(&a.0));

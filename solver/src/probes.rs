@@ -18,10 +18,7 @@ pub struct ProbeRecorder {
 
 /// Times the probe needs the run to land on exactly.
 pub fn scheduled_times(probes: &[Probe]) -> Vec<f64> {
-    let mut t: Vec<f64> = probes
-        .iter()
-        .flat_map(|p| p.times_s.iter().copied())
-        .collect();
+    let mut t: Vec<f64> = probes.iter().flat_map(|p| p.times_s.iter().copied()).collect();
     t.sort_by(f64::total_cmp);
     t.dedup();
     t
@@ -73,8 +70,7 @@ impl ProbeRecorder {
         let out = &mut self.rows;
         match self.probe.kind {
             ProbeKind::Front => {
-                let (mut xmax, mut xmin, mut ymax) =
-                    (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+                let (mut xmax, mut xmin, mut ymax) = (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
                 for p in &st.position[..material] {
                     xmax = xmax.max(p[0]);
                     xmin = xmin.min(p[0]);
@@ -83,25 +79,16 @@ impl ProbeRecorder {
                 let _ = writeln!(out, "{t},{xmax},{xmin},{ymax}");
             }
             ProbeKind::Energy => {
-                let max_speed = st.velocity[..material]
-                    .iter()
-                    .map(|u| u[0].hypot(u[1]))
-                    .fold(0.0, f64::max);
-                let _ = writeln!(
-                    out,
-                    "{t},{},{},{}",
-                    sim.last_kinetic_energy_j_per_m, sim.gravity_work_j_per_m, max_speed
-                );
+                let max_speed = st.velocity[..material].iter().map(|u| u[0].hypot(u[1])).fold(0.0, f64::max);
+                let _ =
+                    writeln!(out, "{t},{},{},{}", sim.last_kinetic_energy_j_per_m, sim.gravity_work_j_per_m, max_speed);
             }
             ProbeKind::Profile => {
                 let x0 = self.probe.x_m.unwrap_or(0.0);
                 let half = self.probe.half_width_m.unwrap_or(l);
                 let bin = self.probe.bin_m.unwrap_or(l);
-                let period = sim
-                    .scene
-                    .physics
-                    .periodic_x
-                    .then(|| sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]);
+                let period =
+                    sim.scene.physics.periodic_x.then(|| sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]);
                 let mut bins: std::collections::BTreeMap<i64, Vec<usize>> = Default::default();
                 for i in 0..material {
                     let mut dx = st.position[i][0] - x0;
@@ -109,16 +96,13 @@ impl ProbeRecorder {
                         dx -= p * (dx / p).round();
                     }
                     if dx.abs() <= half {
-                        bins.entry((st.position[i][1] / bin).floor() as i64)
-                            .or_default()
-                            .push(i);
+                        bins.entry((st.position[i][1] / bin).floor() as i64).or_default().push(i);
                     }
                 }
                 let has_mu = !st.friction.is_empty();
                 for (b, members) in bins {
                     let n = members.len() as f64;
-                    let mean =
-                        |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
+                    let mean = |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
                     let u = mean(&|i| st.velocity[i][0]);
                     let v = mean(&|i| st.velocity[i][1]);
                     let speed = mean(&|i| st.velocity[i][0].hypot(st.velocity[i][1]));
@@ -136,10 +120,7 @@ impl ProbeRecorder {
             }
             ProbeKind::WallPressure => {
                 let y0 = self.probe.y_m.unwrap_or(0.0) - 0.5 * l;
-                let range = self
-                    .probe
-                    .x_range_m
-                    .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+                let range = self.probe.x_range_m.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
                 let mut rows: Vec<(f64, f64)> = (material..st.owner_count())
                     .filter(|&i| st.kind[i] == ParticleKind::Wall)
                     .filter(|&i| {
@@ -156,16 +137,11 @@ impl ProbeRecorder {
             }
             ProbeKind::FreeSurface => {
                 let bin = self.probe.bin_m.unwrap_or(2.0 * l);
-                let range = self
-                    .probe
-                    .x_range_m
-                    .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+                let range = self.probe.x_range_m.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
                 let mut bins: std::collections::BTreeMap<i64, f64> = Default::default();
                 for p in &st.position[..material] {
                     if p[0] >= range[0] && p[0] <= range[1] {
-                        let e = bins
-                            .entry((p[0] / bin).floor() as i64)
-                            .or_insert(f64::NEG_INFINITY);
+                        let e = bins.entry((p[0] / bin).floor() as i64).or_insert(f64::NEG_INFINITY);
                         *e = e.max(p[1] + 0.5 * l);
                     }
                 }
@@ -187,9 +163,7 @@ impl ProbeRecorder {
 fn header(kind: ProbeKind, sim: &Simulation) -> String {
     let mut h = match kind {
         ProbeKind::Front => "time_s,front_x_m,rear_x_m,height_m".to_string(),
-        ProbeKind::Energy => {
-            "time_s,kinetic_energy_j_per_m,gravity_work_j_per_m,max_speed_m_s".to_string()
-        }
+        ProbeKind::Energy => "time_s,kinetic_energy_j_per_m,gravity_work_j_per_m,max_speed_m_s".to_string(),
         ProbeKind::Profile => {
             let mut h = "time_s,y_m,count,u_m_s,v_m_s,speed_m_s,pressure_pa".to_string();
             if !sim.state.friction.is_empty() {

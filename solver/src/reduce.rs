@@ -34,13 +34,10 @@ pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)>
             best
         })
         .collect();
-    partial
-        .into_iter()
-        .flatten()
-        .fold(None, |acc: Option<(usize, f64)>, (i, v)| match acc {
-            Some((_, b)) if !(v > b) => acc,
-            _ => Some((i, v)),
-        })
+    partial.into_iter().flatten().fold(None, |acc: Option<(usize, f64)>, (i, v)| match acc {
+        Some((_, b)) if !(v > b) => acc,
+        _ => Some((i, v)),
+    })
 }
 
 /// First index i in 0..n where `bad(i)` holds, deterministic.

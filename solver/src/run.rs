@@ -1,9 +1,7 @@
 //! Running a scene to its end: the step loop with its output schedule, progress reports,
 //! cooperative cancellation, and the result files (manifest, snapshots, probes).
 
-use crate::output::manifest::{
-    Accuracy, Cost, Manifest, ParticleCounts, RunStatisticsRecord, RunStatus,
-};
+use crate::output::manifest::{Accuracy, Cost, Manifest, ParticleCounts, RunStatisticsRecord, RunStatus};
 use crate::output::vtu::{field_name, field_values, write_pvd, write_vtu};
 use crate::pipeline::Simulation;
 use crate::probes::{ProbeRecorder, scheduled_times};
@@ -98,14 +96,8 @@ pub fn frame_of(sim: &Simulation) -> Frame {
         if let Some((components, values)) = field_values(st, *f) {
             let name = field_name(*f);
             if components == 2 {
-                fields.push((
-                    format!("{name}_x"),
-                    values.iter().step_by(2).copied().collect(),
-                ));
-                fields.push((
-                    format!("{name}_y"),
-                    values.iter().skip(1).step_by(2).copied().collect(),
-                ));
+                fields.push((format!("{name}_x"), values.iter().step_by(2).copied().collect()));
+                fields.push((format!("{name}_y"), values.iter().skip(1).step_by(2).copied().collect()));
             } else {
                 fields.push((name.to_string(), values));
             }
@@ -114,20 +106,14 @@ pub fn frame_of(sim: &Simulation) -> Frame {
     Frame {
         time_s: st.time_s,
         step: st.step,
-        positions: st
-            .position
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32])
-            .collect(),
+        positions: st.position.iter().map(|p| [p[0] as f32, p[1] as f32]).collect(),
         kinds: st.kind.iter().map(|k| *k as u8).collect(),
         fields,
     }
 }
 
 fn unix_now() -> f64 {
-    SystemTime::now()
-        .duration_since(SystemTime::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
+    SystemTime::now().duration_since(SystemTime::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
 /// Runs a validated scene, writing results into `out_dir`. Returns the manifest, which
@@ -144,16 +130,7 @@ pub fn run(
         .num_threads(options.threads.unwrap_or(0))
         .build()
         .map_err(std::io::Error::other)?;
-    pool.install(|| {
-        run_in_pool(
-            scene,
-            out_dir,
-            options,
-            cancel,
-            observer,
-            pool.current_num_threads(),
-        )
-    })
+    pool.install(|| run_in_pool(scene, out_dir, options, cancel, observer, pool.current_num_threads()))
 }
 
 fn run_in_pool(
@@ -190,11 +167,7 @@ fn run_in_pool(
         particles.ghost,
         sim.stage_names().join(", ")
     ));
-    let mut recorders: Vec<ProbeRecorder> = scene
-        .probes
-        .iter()
-        .map(|p| ProbeRecorder::new(p, &sim))
-        .collect();
+    let mut recorders: Vec<ProbeRecorder> = scene.probes.iter().map(|p| ProbeRecorder::new(p, &sim)).collect();
     let mut schedule = scheduled_times(&scene.probes);
     let end = scene.time.end_s;
     let interval = scene.output.snapshot_interval_s;
@@ -217,28 +190,25 @@ fn run_in_pool(
     let mut output_s = 0.0;
     let mut snapshots: Vec<(f64, String)> = Vec::new();
     let mut next_snapshot = 0.0;
-    let write_snapshot = |sim: &Simulation,
-                          snapshots: &mut Vec<(f64, String)>,
-                          output_s: &mut f64|
-     -> std::io::Result<()> {
-        if !options.write_snapshots {
-            return Ok(());
-        }
-        let t0 = Instant::now();
-        let name = format!("snapshots/snapshot_{:05}.vtu", snapshots.len());
-        write_vtu(&out_dir.join(&name), &sim.state, &scene.output.fields)?;
-        snapshots.push((sim.state.time_s, name));
-        *output_s += t0.elapsed().as_secs_f64();
-        Ok(())
-    };
-    let observe_probes =
-        |sim: &Simulation, recorders: &mut Vec<ProbeRecorder>, output_s: &mut f64| {
-            let t0 = Instant::now();
-            for r in recorders.iter_mut() {
-                r.observe(sim);
+    let write_snapshot =
+        |sim: &Simulation, snapshots: &mut Vec<(f64, String)>, output_s: &mut f64| -> std::io::Result<()> {
+            if !options.write_snapshots {
+                return Ok(());
             }
+            let t0 = Instant::now();
+            let name = format!("snapshots/snapshot_{:05}.vtu", snapshots.len());
+            write_vtu(&out_dir.join(&name), &sim.state, &scene.output.fields)?;
+            snapshots.push((sim.state.time_s, name));
             *output_s += t0.elapsed().as_secs_f64();
+            Ok(())
         };
+    let observe_probes = |sim: &Simulation, recorders: &mut Vec<ProbeRecorder>, output_s: &mut f64| {
+        let t0 = Instant::now();
+        for r in recorders.iter_mut() {
+            r.observe(sim);
+        }
+        *output_s += t0.elapsed().as_secs_f64();
+    };
     write_snapshot(&sim, &mut snapshots, &mut output_s)?;
     observer.frame(&frame_of(&sim));
     next_snapshot += interval;
@@ -256,9 +226,7 @@ fn run_in_pool(
             status = RunStatus::Cancelled;
             break;
         }
-        while schedule_index < schedule.len()
-            && schedule[schedule_index] <= sim.state.time_s + 1e-12
-        {
+        while schedule_index < schedule.len() && schedule[schedule_index] <= sim.state.time_s + 1e-12 {
             schedule_index += 1;
         }
         let cap = schedule.get(schedule_index).map(|t| t - sim.state.time_s);
@@ -283,9 +251,7 @@ fn run_in_pool(
                 next_snapshot += interval;
             }
         }
-        let frame_due = options
-            .frame_interval
-            .is_some_and(|f| last_frame.elapsed() >= f);
+        let frame_due = options.frame_interval.is_some_and(|f| last_frame.elapsed() >= f);
         if at_snapshot || frame_due {
             let t0 = Instant::now();
             observer.frame(&frame_of(&sim));
@@ -316,10 +282,7 @@ fn run_in_pool(
     let wall = start.elapsed().as_secs_f64();
     let stats = &sim.stats;
     let material = sim.state.material_count;
-    let final_speed = sim.state.velocity[..material]
-        .iter()
-        .map(|u| u[0].hypot(u[1]))
-        .fold(0.0, f64::max);
+    let final_speed = sim.state.velocity[..material].iter().map(|u| u[0].hypot(u[1])).fold(0.0, f64::max);
     let g = scene.gravity_vector();
     let g_norm = g[0].hypot(g[1]);
     let work = sim.gravity_work_j_per_m;
@@ -333,26 +296,15 @@ fn run_in_pool(
             .then(|| (sim.last_kinetic_energy_j_per_m - sim.initial_kinetic_energy_j_per_m) / work),
         max_speed_m_s: stats.max_speed_m_s,
         final_max_speed_m_s: final_speed,
-        steady_state_residual: (g_norm > 0.0 && stats.steps > 0)
-            .then(|| sim.last_max_acceleration() / g_norm),
+        steady_state_residual: (g_norm > 0.0 && stats.steps > 0).then(|| sim.last_max_acceleration() / g_norm),
         viscous_unconverged_steps: stats.viscous_unconverged_steps,
     };
     let message = match status {
-        RunStatus::Succeeded => format!(
-            "succeeded: {} steps to t = {:.4} s in {:.2} s",
-            stats.steps, sim.state.time_s, wall
-        ),
-        RunStatus::Cancelled => format!(
-            "cancelled at t = {:.4} s after {} steps",
-            sim.state.time_s, stats.steps
-        ),
-        RunStatus::Failed => format!(
-            "failed: {}",
-            diagnosis
-                .as_ref()
-                .map(|d| d.to_string())
-                .unwrap_or_default()
-        ),
+        RunStatus::Succeeded => {
+            format!("succeeded: {} steps to t = {:.4} s in {:.2} s", stats.steps, sim.state.time_s, wall)
+        }
+        RunStatus::Cancelled => format!("cancelled at t = {:.4} s after {} steps", sim.state.time_s, stats.steps),
+        RunStatus::Failed => format!("failed: {}", diagnosis.as_ref().map(|d| d.to_string()).unwrap_or_default()),
     };
     let manifest = Manifest {
         status,
@@ -374,11 +326,7 @@ fn run_in_pool(
             threads,
             steps: stats.steps,
             particle_steps: stats.particle_steps,
-            particle_steps_per_second: if wall > 0.0 {
-                stats.particle_steps as f64 / wall
-            } else {
-                0.0
-            },
+            particle_steps_per_second: if wall > 0.0 { stats.particle_steps as f64 / wall } else { 0.0 },
             stages: sim.stage_times().into_iter().map(Into::into).collect(),
             output_s,
         },
@@ -403,17 +351,9 @@ fn progress_of(sim: &Simulation, start: Instant, dt: f64, speed: f64) -> Progres
         end_time_s: end,
         step: sim.state.step,
         fraction,
-        steps_per_second: if wall > 0.0 {
-            sim.state.step as f64 / wall
-        } else {
-            0.0
-        },
+        steps_per_second: if wall > 0.0 { sim.state.step as f64 / wall } else { 0.0 },
         wall_s: wall,
-        eta_s: if fraction > 0.0 {
-            wall * (1.0 - fraction) / fraction
-        } else {
-            f64::INFINITY
-        },
+        eta_s: if fraction > 0.0 { wall * (1.0 - fraction) / fraction } else { f64::INFINITY },
         dt_s: dt,
         max_speed_m_s: speed,
     }

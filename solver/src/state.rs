@@ -96,11 +96,7 @@ impl State {
             while best.is_none() && reach < 64 {
                 for dy in -reach..=reach {
                     for dx in -reach..=reach {
-                        for &w in grid
-                            .get(&(kx + dx, ky + dy))
-                            .map(|v| v.as_slice())
-                            .unwrap_or(&[])
-                        {
+                        for &w in grid.get(&(kx + dx, ky + dy)).map(|v| v.as_slice()).unwrap_or(&[]) {
                             let d = l2(p, self.position[w]);
                             if best.is_none_or(|(bd, bw)| d < bd || (d == bd && w < bw)) {
                                 best = Some((d, w));
@@ -119,9 +115,7 @@ impl State {
         let keep: Vec<bool> = (0..self.len())
             .map(|i| i < self.material_count || !removed.contains(&(self.wall_of[i] as usize)))
             .collect();
-        let walls_kept = (self.material_count..self.owner_count())
-            .filter(|&i| keep[i])
-            .count();
+        let walls_kept = (self.material_count..self.owner_count()).filter(|&i| keep[i]).count();
         macro_rules! retain {
             ($v:expr) => {
                 if !$v.is_empty() {

@@ -69,11 +69,7 @@ pub struct StageTimeRecord {
 
 impl From<StageTime> for StageTimeRecord {
     fn from(t: StageTime) -> Self {
-        Self {
-            name: t.name,
-            seconds: t.seconds,
-            calls: t.calls,
-        }
+        Self { name: t.name, seconds: t.seconds, calls: t.calls }
     }
 }
 

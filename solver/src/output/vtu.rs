@@ -13,22 +13,8 @@ pub fn field_values(state: &State, field: Field) -> Option<(usize, Vec<f32>)> {
     let n = state.len();
     let pick = |v: &Vec<f64>| (!v.is_empty()).then(|| (1, v.iter().map(|x| *x as f32).collect()));
     match field {
-        Field::Velocity => Some((
-            2,
-            state
-                .velocity
-                .iter()
-                .flat_map(|u| [u[0] as f32, u[1] as f32])
-                .collect(),
-        )),
-        Field::Speed => Some((
-            1,
-            state
-                .velocity
-                .iter()
-                .map(|u| (u[0].hypot(u[1])) as f32)
-                .collect(),
-        )),
+        Field::Velocity => Some((2, state.velocity.iter().flat_map(|u| [u[0] as f32, u[1] as f32]).collect())),
+        Field::Speed => Some((1, state.velocity.iter().map(|u| (u[0].hypot(u[1])) as f32).collect())),
         Field::Pressure => pick(&state.pressure),
         Field::NumberDensity => pick(&state.number_density),
         Field::StrainRate => pick(&state.strain_rate),
@@ -86,7 +72,9 @@ pub fn write_vtu(path: &Path, state: &State, fields: &[Field]) -> std::io::Resul
     for p in &state.position {
         let _ = write!(s, "{} {} 0 ", p[0] as f32, p[1] as f32);
     }
-    s.push_str("\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n");
+    s.push_str(
+        "\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n",
+    );
     for i in 0..n {
         let _ = write!(s, "{i} ");
     }
@@ -110,10 +98,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> 
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n",
     );
     for (t, file) in entries {
-        let _ = writeln!(
-            s,
-            "<DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{file}\"/>"
-        );
+        let _ = writeln!(s, "<DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{file}\"/>");
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     std::fs::write(path, s)

@@ -65,13 +65,7 @@ pub fn load_scene_str(
             }
             None => (None, None),
         };
-        SceneError {
-            source_name: Some(source_name.to_string()),
-            path,
-            line,
-            column,
-            message,
-        }
+        SceneError { source_name: Some(source_name.to_string()), path, line, column, message }
     };
 
     let (mut tree, doc) = match format {
@@ -80,11 +74,7 @@ pub fn load_scene_str(
             Err(e) => {
                 let offset = e.span().map(|s| s.start);
                 let message = e.message().trim().to_string();
-                return Err(SceneErrors::single(located(
-                    String::new(),
-                    offset,
-                    format!("invalid TOML: {message}"),
-                )));
+                return Err(SceneErrors::single(located(String::new(), offset, format!("invalid TOML: {message}"))));
             }
         },
         SceneFormat::Json => match serde_json::from_str::<Value>(text) {
@@ -121,33 +111,22 @@ pub fn load_scene_str(
 
     let mut unknown = Vec::new();
     let mut track = serde_path_to_error::Track::new();
-    let parsed: Result<Scene, _> = serde_ignored::deserialize(
-        serde_path_to_error::Deserializer::new(&tree, &mut track),
-        |p| unknown.push(p.to_string()),
-    );
+    let parsed: Result<Scene, _> =
+        serde_ignored::deserialize(serde_path_to_error::Deserializer::new(&tree, &mut track), |p| {
+            unknown.push(p.to_string())
+        });
     let in_override = |path: &str| overridden.iter().any(|o| path.starts_with(o.as_str()));
     for path in unknown {
         let path = normalise_path(&path);
-        let message = format!(
-            "unknown key '{}'; check the spelling against the scene schema",
-            last_segment(&path)
-        );
-        let offset = if in_override(&path) {
-            None
-        } else {
-            offset_of(&path)
-        };
+        let message = format!("unknown key '{}'; check the spelling against the scene schema", last_segment(&path));
+        let offset = if in_override(&path) { None } else { offset_of(&path) };
         errors.push(located(path, offset, message));
     }
     let scene = match parsed {
         Ok(scene) => scene,
         Err(e) => {
             let path = normalise_path(&track.path().to_string());
-            let offset = if in_override(&path) {
-                None
-            } else {
-                offset_of(&path)
-            };
+            let offset = if in_override(&path) { None } else { offset_of(&path) };
             errors.push(located(path, offset, e.to_string()));
             return Err(SceneErrors(errors));
         }
@@ -164,11 +143,7 @@ pub fn load_scene_str(
         errors.push(error);
     }
     if errors.is_empty() {
-        Ok(LoadedScene {
-            scene,
-            format,
-            source_name: source_name.to_string(),
-        })
+        Ok(LoadedScene { scene, format, source_name: source_name.to_string() })
     } else {
         Err(SceneErrors(errors))
     }
@@ -176,9 +151,7 @@ pub fn load_scene_str(
 
 /// Splits `key.path=value`; the value is read as a TOML value, or as a bare string.
 pub fn parse_override(raw: &str) -> Result<(String, Value), String> {
-    let (path, value) = raw
-        .split_once('=')
-        .ok_or_else(|| format!("--set {raw}: expected key.path=value"))?;
+    let (path, value) = raw.split_once('=').ok_or_else(|| format!("--set {raw}: expected key.path=value"))?;
     let path = normalise_path(path.trim());
     if path.is_empty() {
         return Err(format!("--set {raw}: empty key path"));
@@ -216,17 +189,14 @@ fn set_path(tree: &mut Value, path: &str, value: Value) -> Result<(), String> {
                     map.insert(seg.to_string(), value);
                     return Ok(());
                 }
-                map.entry(seg.to_string())
-                    .or_insert_with(|| Value::Object(Default::default()))
+                map.entry(seg.to_string()).or_insert_with(|| Value::Object(Default::default()))
             }
             Value::Array(items) => {
-                let index: usize = seg
-                    .parse()
-                    .map_err(|_| format!("'{seg}' is not an array index"))?;
+                let index: usize = seg.parse().map_err(|_| format!("'{seg}' is not an array index"))?;
                 let len = items.len();
-                let slot = items.get_mut(index).ok_or_else(|| {
-                    format!("index {index} is out of range (array has {len} items)")
-                })?;
+                let slot = items
+                    .get_mut(index)
+                    .ok_or_else(|| format!("index {index} is out of range (array has {len} items)"))?;
                 if last {
                     *slot = value;
                     return Ok(());

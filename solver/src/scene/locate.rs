@@ -29,9 +29,9 @@ pub fn value_to_json(value: &toml_edit::Value) -> Value {
     match value {
         V::String(s) => Value::String(s.value().clone()),
         V::Integer(i) => Value::Number(Number::from(*i.value())),
-        V::Float(f) => Number::from_f64(*f.value())
-            .map(Value::Number)
-            .unwrap_or_else(|| Value::String(f.value().to_string())),
+        V::Float(f) => {
+            Number::from_f64(*f.value()).map(Value::Number).unwrap_or_else(|| Value::String(f.value().to_string()))
+        }
         V::Boolean(b) => Value::Bool(*b.value()),
         V::Datetime(d) => Value::String(d.value().to_string()),
         V::Array(a) => Value::Array(a.iter().map(value_to_json).collect()),
@@ -72,26 +72,18 @@ pub fn locate(doc: &Document<String>, path: &str) -> Option<usize> {
                 }
                 node_of_item(v)
             }),
-            Node::Tables(a) => segment
-                .parse::<usize>()
-                .ok()
-                .and_then(|i| a.get(i))
-                .map(|t| {
-                    if let Some(span) = t.span() {
-                        best = Some(span.start);
-                    }
-                    Node::Table(t)
-                }),
-            Node::Array(a) => segment
-                .parse::<usize>()
-                .ok()
-                .and_then(|i| a.get(i))
-                .map(|v| {
-                    if let Some(span) = v.span() {
-                        best = Some(span.start);
-                    }
-                    node_of_value(v)
-                }),
+            Node::Tables(a) => segment.parse::<usize>().ok().and_then(|i| a.get(i)).map(|t| {
+                if let Some(span) = t.span() {
+                    best = Some(span.start);
+                }
+                Node::Table(t)
+            }),
+            Node::Array(a) => segment.parse::<usize>().ok().and_then(|i| a.get(i)).map(|v| {
+                if let Some(span) = v.span() {
+                    best = Some(span.start);
+                }
+                node_of_value(v)
+            }),
             Node::Leaf => None,
         };
         match next {

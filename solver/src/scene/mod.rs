@@ -198,8 +198,8 @@ pub enum ViscousSolver {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ViscosityMean {
-    #[default]
     Arithmetic,
+    #[default]
     Harmonic,
 }
 
@@ -345,19 +345,13 @@ pub struct Guards {
 
 impl Default for Guards {
     fn default() -> Self {
-        Self {
-            max_mach: default_max_mach(),
-            max_compression: default_max_compression(),
-        }
+        Self { max_mach: default_max_mach(), max_compression: default_max_compression() }
     }
 }
 
 impl Default for Output {
     fn default() -> Self {
-        Self {
-            snapshot_interval_s: default_snapshot_interval(),
-            fields: default_fields(),
-        }
+        Self { snapshot_interval_s: default_snapshot_interval(), fields: default_fields() }
     }
 }
 
@@ -419,10 +413,7 @@ impl Scene {
         match &self.physics.gravity {
             Some(g) => {
                 let theta = g.incline_deg.to_radians();
-                [
-                    g.magnitude_m_s2 * theta.sin(),
-                    -g.magnitude_m_s2 * theta.cos(),
-                ]
+                [g.magnitude_m_s2 * theta.sin(), -g.magnitude_m_s2 * theta.cos()]
             }
             None => [0.0, 0.0],
         }

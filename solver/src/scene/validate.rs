@@ -22,13 +22,7 @@ pub struct SceneError {
 
 impl SceneError {
     pub fn at(path: &str, message: impl Into<String>) -> Self {
-        Self {
-            source_name: None,
-            path: path.to_string(),
-            line: None,
-            column: None,
-            message: message.into(),
-        }
+        Self { source_name: None, path: path.to_string(), line: None, column: None, message: message.into() }
     }
 }
 
@@ -120,102 +114,42 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if d.max_m[axis] <= d.min_m[axis] {
             c.fail(
                 format!("domain.max_m.{axis}"),
-                format!(
-                    "must be greater than domain.min_m.{axis} ({} <= {})",
-                    d.max_m[axis], d.min_m[axis]
-                ),
+                format!("must be greater than domain.min_m.{axis} ({} <= {})", d.max_m[axis], d.min_m[axis]),
             );
         }
     }
     if let Some(g) = &scene.physics.gravity {
-        c.range(
-            "physics.gravity.magnitude_m_s2",
-            g.magnitude_m_s2,
-            0.0,
-            1000.0,
-            false,
-            false,
-        );
-        c.range(
-            "physics.gravity.incline_deg",
-            g.incline_deg,
-            -90.0,
-            90.0,
-            true,
-            true,
-        );
+        c.range("physics.gravity.magnitude_m_s2", g.magnitude_m_s2, 0.0, 1000.0, false, false);
+        c.range("physics.gravity.incline_deg", g.incline_deg, -90.0, 90.0, true, true);
     }
-    c.range(
-        "material.density_kg_m3",
-        scene.material.density_kg_m3,
-        0.0,
-        1e5,
-        true,
-        false,
-    );
+    c.range("material.density_kg_m3", scene.material.density_kg_m3, 0.0, 1e5, true, false);
 
     match scene.physics.rheology {
         RheologyKind::MuI => match &scene.mu_i {
-            None => c.fail(
-                "mu_i",
-                "physics.rheology is 'mu_i' but the [mu_i] table is missing",
-            ),
+            None => c.fail("mu_i", "physics.rheology is 'mu_i' but the [mu_i] table is missing"),
             Some(m) => {
                 c.range("mu_i.mu_s", m.mu_s, 0.0, 10.0, false, true);
                 c.range("mu_i.mu_2", m.mu_2, 0.0, 10.0, true, true);
                 if m.mu_s >= m.mu_2 {
-                    c.fail(
-                        "mu_i.mu_2",
-                        format!("must be greater than mu_i.mu_s ({} <= {})", m.mu_2, m.mu_s),
-                    );
+                    c.fail("mu_i.mu_2", format!("must be greater than mu_i.mu_s ({} <= {})", m.mu_2, m.mu_s));
                 }
                 c.positive("mu_i.i0", m.i0);
-                c.range(
-                    "mu_i.grain_diameter_m",
-                    m.grain_diameter_m,
-                    0.0,
-                    1.0,
-                    true,
-                    false,
-                );
-                c.range(
-                    "mu_i.volume_fraction",
-                    m.volume_fraction,
-                    0.0,
-                    1.0,
-                    true,
-                    false,
-                );
+                c.range("mu_i.grain_diameter_m", m.grain_diameter_m, 0.0, 1.0, true, false);
+                c.range("mu_i.volume_fraction", m.volume_fraction, 0.0, 1.0, true, false);
                 c.range("mu_i.eta_max_pa_s", m.eta_max_pa_s, 0.0, 1e7, true, false);
             }
         },
         RheologyKind::Newtonian => match &scene.newtonian {
-            None => c.fail(
-                "newtonian",
-                "physics.rheology is 'newtonian' but the [newtonian] table is missing",
-            ),
-            Some(n) => c.range(
-                "newtonian.viscosity_pa_s",
-                n.viscosity_pa_s,
-                0.0,
-                1e7,
-                true,
-                false,
-            ),
+            None => c.fail("newtonian", "physics.rheology is 'newtonian' but the [newtonian] table is missing"),
+            Some(n) => c.range("newtonian.viscosity_pa_s", n.viscosity_pa_s, 0.0, 1e7, true, false),
         },
         RheologyKind::None => {}
     }
     if scene.mu_i.is_some() && scene.physics.rheology != RheologyKind::MuI {
-        c.fail(
-            "mu_i",
-            "a [mu_i] table is given but physics.rheology is not 'mu_i'",
-        );
+        c.fail("mu_i", "a [mu_i] table is given but physics.rheology is not 'mu_i'");
     }
     if scene.newtonian.is_some() && scene.physics.rheology != RheologyKind::Newtonian {
-        c.fail(
-            "newtonian",
-            "a [newtonian] table is given but physics.rheology is not 'newtonian'",
-        );
+        c.fail("newtonian", "a [newtonian] table is given but physics.rheology is not 'newtonian'");
     }
     match (&scene.pressure_smoothing, scene.physics.noise_control) {
         (Some(ps), super::NoiseControl::PressureSmoothing) => {
@@ -238,77 +172,25 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
             format!("{l} m is too coarse for a domain {extent} m across (at most a quarter of it)"),
         );
     }
-    c.range(
-        "numerics.support_ratio",
-        n.support_ratio,
-        2.0,
-        6.0,
-        false,
-        false,
-    );
-    c.range(
-        "numerics.sound_speed_m_s",
-        n.sound_speed_m_s,
-        0.0,
-        1e5,
-        true,
-        false,
-    );
+    c.range("numerics.support_ratio", n.support_ratio, 2.0, 6.0, false, false);
+    c.range("numerics.sound_speed_m_s", n.sound_speed_m_s, 0.0, 1e5, true, false);
     c.range("numerics.courant", n.courant, 0.0, 1.0, true, true);
     if let Some(dt) = n.dt_s {
         c.range("numerics.dt_s", dt, 0.0, 1.0, true, false);
     }
-    c.range(
-        "numerics.cg_tolerance",
-        n.cg_tolerance,
-        0.0,
-        0.1,
-        true,
-        false,
-    );
+    c.range("numerics.cg_tolerance", n.cg_tolerance, 0.0, 0.1, true, false);
     if n.cg_max_iterations == 0 {
         c.fail("numerics.cg_max_iterations", "must be at least 1");
     }
-    c.range(
-        "numerics.free_surface_beta",
-        n.free_surface_beta,
-        0.5,
-        1.0,
-        false,
-        true,
-    );
+    c.range("numerics.free_surface_beta", n.free_surface_beta, 0.5, 1.0, false, true);
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
-    c.range(
-        "guards.max_mach",
-        scene.guards.max_mach,
-        0.0,
-        10.0,
-        true,
-        false,
-    );
-    c.range(
-        "guards.max_compression",
-        scene.guards.max_compression,
-        0.0,
-        1.0,
-        true,
-        true,
-    );
-    c.range(
-        "output.snapshot_interval_s",
-        scene.output.snapshot_interval_s,
-        0.0,
-        1e5,
-        false,
-        false,
-    );
+    c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
+    c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);
+    c.range("output.snapshot_interval_s", scene.output.snapshot_interval_s, 0.0, 1e5, false, false);
     let mut seen_fields = HashSet::new();
     for (i, f) in scene.output.fields.iter().enumerate() {
         if !seen_fields.insert(*f) {
-            c.fail(
-                format!("output.fields.{i}"),
-                format!("field {f:?} is listed twice"),
-            );
+            c.fail(format!("output.fields.{i}"), format!("field {f:?} is listed twice"));
         }
     }
 
@@ -343,14 +225,9 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
                     c.fail(format!("{p}.polyline"), "needs at least 2 points");
                 }
                 for (k, pair) in line.windows(2).enumerate() {
-                    let len = ((pair[1][0] - pair[0][0]).powi(2)
-                        + (pair[1][1] - pair[0][1]).powi(2))
-                    .sqrt();
+                    let len = ((pair[1][0] - pair[0][0]).powi(2) + (pair[1][1] - pair[0][1]).powi(2)).sqrt();
                     if !(len > 0.0) {
-                        c.fail(
-                            format!("{p}.polyline.{}", k + 1),
-                            "segment of zero length (repeated point)",
-                        );
+                        c.fail(format!("{p}.polyline.{}", k + 1), "segment of zero length (repeated point)");
                     }
                 }
             }
@@ -383,10 +260,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         {
             c.fail(
                 &p,
-                format!(
-                    "block [{:?} .. {:?}] is not inside the domain [{:?} .. {:?}]",
-                    lo, hi, d.min_m, d.max_m
-                ),
+                format!("block [{:?} .. {:?}] is not inside the domain [{:?} .. {:?}]", lo, hi, d.min_m, d.max_m),
             );
         }
         for k in 0..2 {
@@ -397,35 +271,18 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     let mut names = HashSet::new();
     for (i, probe) in scene.probes.iter().enumerate() {
         let p = format!("probes.{i}");
-        if probe.name.is_empty()
-            || !probe
-                .name
-                .chars()
-                .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
-        {
+        if probe.name.is_empty() || !probe.name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
             c.fail(
                 format!("{p}.name"),
-                format!(
-                    "'{}' must be non-empty and use only letters, digits, '_' and '-'",
-                    probe.name
-                ),
+                format!("'{}' must be non-empty and use only letters, digits, '_' and '-'", probe.name),
             );
         }
         if !names.insert(probe.name.clone()) {
-            c.fail(
-                format!("{p}.name"),
-                format!("probe name '{}' is used twice", probe.name),
-            );
+            c.fail(format!("{p}.name"), format!("probe name '{}' is used twice", probe.name));
         }
-        let needs_times = matches!(
-            probe.kind,
-            ProbeKind::Profile | ProbeKind::WallPressure | ProbeKind::FreeSurface
-        );
+        let needs_times = matches!(probe.kind, ProbeKind::Profile | ProbeKind::WallPressure | ProbeKind::FreeSurface);
         if needs_times && probe.times_s.is_empty() {
-            c.fail(
-                format!("{p}.times_s"),
-                format!("a {:?} probe needs at least one time", probe.kind),
-            );
+            c.fail(format!("{p}.times_s"), format!("a {:?} probe needs at least one time", probe.kind));
         }
         for (k, t) in probe.times_s.iter().enumerate() {
             // Times after time.end_s are allowed (a run shortened with --set skips them).
@@ -438,10 +295,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
             }
         }
         if probe.kind == ProbeKind::WallPressure && probe.y_m.is_none() {
-            c.fail(
-                format!("{p}.y_m"),
-                "a wall_pressure probe needs y_m (the wall's surface)",
-            );
+            c.fail(format!("{p}.y_m"), "a wall_pressure probe needs y_m (the wall's surface)");
         }
         if let Some(v) = probe.interval_s {
             c.positive(&format!("{p}.interval_s"), v);
@@ -454,10 +308,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         }
         if let Some([a, b]) = probe.x_range_m {
             if !(b > a) {
-                c.fail(
-                    format!("{p}.x_range_m"),
-                    format!("must be increasing, got [{a}, {b}]"),
-                );
+                c.fail(format!("{p}.x_range_m"), format!("must be increasing, got [{a}, {b}]"));
             }
         }
     }
@@ -477,10 +328,7 @@ fn check_rect(c: &mut Checker, path: &str, r: &super::Rect) {
         {
             c.fail(
                 format!("{path}.max_m.{k}"),
-                format!(
-                    "must be greater than min_m.{k} ({} <= {})",
-                    r.max_m[k], r.min_m[k]
-                ),
+                format!("must be greater than min_m.{k} ({} <= {})", r.max_m[k], r.min_m[k]),
             );
         }
     }
@@ -512,19 +360,13 @@ fn check_geometry(c: &mut Checker, scene: &Scene) {
     for (i, b) in scene.blocks.iter().enumerate() {
         let points = lattice_points_in_block(scene, b);
         if points.is_empty() {
-            c.fail(
-                format!("blocks.{i}"),
-                format!("holds no lattice point at l = {l} m (too small)"),
-            );
+            c.fail(format!("blocks.{i}"), format!("holds no lattice point at l = {l} m (too small)"));
         }
         if let Some(&p) = points.iter().find(|p| solid.wall_at(**p).is_some()) {
             let w = solid.wall_at(p).unwrap();
             c.fail(
                 format!("blocks.{i}"),
-                format!(
-                    "overlaps walls.{w} at ({:.4}, {:.4}) m; blocks must lie outside walls",
-                    p[0], p[1]
-                ),
+                format!("overlaps walls.{w} at ({:.4}, {:.4}) m; blocks must lie outside walls", p[0], p[1]),
             );
         }
         total += points.len();
@@ -536,10 +378,7 @@ fn check_geometry(c: &mut Checker, scene: &Scene) {
                 .iter()
                 .map(|p| ((p[0] / l).round() as i64, (p[1] / l).round() as i64))
                 .collect();
-            if pa
-                .iter()
-                .any(|p| in_b.contains(&((p[0] / l).round() as i64, (p[1] / l).round() as i64)))
-            {
+            if pa.iter().any(|p| in_b.contains(&((p[0] / l).round() as i64, (p[1] / l).round() as i64))) {
                 c.fail(format!("blocks.{j}"), format!("overlaps blocks.{i}"));
             }
         }
@@ -547,10 +386,7 @@ fn check_geometry(c: &mut Checker, scene: &Scene) {
     if total as u64 > scene.numerics.max_particles {
         c.fail(
             "numerics.max_particles",
-            format!(
-                "the blocks hold {total} particles, above the limit {}",
-                scene.numerics.max_particles
-            ),
+            format!("the blocks hold {total} particles, above the limit {}", scene.numerics.max_particles),
         );
     }
 }

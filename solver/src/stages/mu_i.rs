@@ -17,17 +17,11 @@ pub fn friction(params: &MuIParams, inertial_number: f64) -> f64 {
 
 /// (I, μ, η) of one particle from its pressure (Pa) and strain-rate norm (1/s).
 #[inline]
-pub fn evaluate(
-    params: &MuIParams,
-    grain_density_kg_m3: f64,
-    pressure_pa: f64,
-    strain_rate: f64,
-) -> (f64, f64, f64) {
+pub fn evaluate(params: &MuIParams, grain_density_kg_m3: f64, pressure_pa: f64, strain_rate: f64) -> (f64, f64, f64) {
     let p = pressure_pa.max(0.0);
     let shear = strain_rate.max(0.0);
     let inertial = if p > 0.0 {
-        (shear * params.grain_diameter_m / (p / grain_density_kg_m3).sqrt())
-            .min(INERTIAL_NUMBER_UNCONFINED)
+        (shear * params.grain_diameter_m / (p / grain_density_kg_m3).sqrt()).min(INERTIAL_NUMBER_UNCONFINED)
     } else if shear > 0.0 {
         INERTIAL_NUMBER_UNCONFINED
     } else {
@@ -35,11 +29,7 @@ pub fn evaluate(
     };
     let mu = friction(params, inertial);
     // Eq. 20: the cap applies where μ_s p / |ε| > η_t (also covers |ε| = 0).
-    let viscosity = if params.mu_s * p >= params.eta_max_pa_s * shear {
-        params.eta_max_pa_s
-    } else {
-        mu * p / shear
-    };
+    let viscosity = if params.mu_s * p >= params.eta_max_pa_s * shear { params.eta_max_pa_s } else { mu * p / shear };
     (inertial, mu, viscosity)
 }
 

@@ -11,45 +11,26 @@ use rayon::prelude::*;
 pub const TAIT_GAMMA: f64 = 7.0;
 
 /// Equation of state for particles `0..pressure.len()`.
-pub fn equation_of_state(
-    number_density: &[f64],
-    n0: f64,
-    density: f64,
-    sound_speed: f64,
-    pressure: &mut [f64],
-) {
+pub fn equation_of_state(number_density: &[f64], n0: f64, density: f64, sound_speed: f64, pressure: &mut [f64]) {
     let b = density * sound_speed * sound_speed / TAIT_GAMMA;
-    pressure
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, p) in chunk.iter_mut().enumerate() {
-                let ratio = number_density[c * CHUNK + k] / n0;
-                *p = (b * (ratio.powi(7) - 1.0)).max(0.0);
-            }
-        });
+    pressure.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, p) in chunk.iter_mut().enumerate() {
+            let ratio = number_density[c * CHUNK + k] / n0;
+            *p = (b * (ratio.powi(7) - 1.0)).max(0.0);
+        }
+    });
 }
 
 /// Marks material particles `0..flags.len()` with n* < β n0 and sets their pressure to 0.
-pub fn free_surface(
-    number_density: &[f64],
-    n0: f64,
-    beta: f64,
-    flags: &mut [bool],
-    pressure: &mut [f64],
-) {
-    flags
-        .par_chunks_mut(CHUNK)
-        .zip(pressure.par_chunks_mut(CHUNK))
-        .enumerate()
-        .for_each(|(c, (f, p))| {
-            for k in 0..f.len() {
-                f[k] = number_density[c * CHUNK + k] < beta * n0;
-                if f[k] {
-                    p[k] = 0.0;
-                }
+pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [bool], pressure: &mut [f64]) {
+    flags.par_chunks_mut(CHUNK).zip(pressure.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (f, p))| {
+        for k in 0..f.len() {
+            f[k] = number_density[c * CHUNK + k] < beta * n0;
+            if f[k] {
+                p[k] = 0.0;
             }
-        });
+        }
+    });
 }
 
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free
@@ -64,23 +45,20 @@ pub fn smooth(
 ) {
     let re = ctx.support_radius();
     let source = pressure.clone();
-    pressure[..material]
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, p) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                if free.get(i).copied().unwrap_or(false) {
-                    continue;
-                }
-                let (mut sum, mut wsum) = (source[i], 1.0);
-                for &j in ctx.neighbours.neighbours(i) {
-                    let d = ctx.space.delta(position[i], position[j as usize]);
-                    let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                    sum += w * source[j as usize];
-                    wsum += w;
-                }
-                *p = (1.0 - blend) * source[i] + blend * sum / wsum;
+    pressure[..material].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, p) in chunk.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            if free.get(i).copied().unwrap_or(false) {
+                continue;
             }
-        });
+            let (mut sum, mut wsum) = (source[i], 1.0);
+            for &j in ctx.neighbours.neighbours(i) {
+                let d = ctx.space.delta(position[i], position[j as usize]);
+                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                sum += w * source[j as usize];
+                wsum += w;
+            }
+            *p = (1.0 - blend) * source[i] + blend * sum / wsum;
+        }
+    });
 }

@@ -19,41 +19,38 @@ pub fn correct_velocity(
 ) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient() * dt_over_density;
-    velocity
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, u) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let pi = position[i];
-                let list = ctx.neighbours.neighbours(i);
-                let base = match form {
-                    PressureGradient::MinPressure => {
-                        let mut m = pressure[i];
-                        for &j in list {
-                            let d = ctx.space.delta(pi, position[j as usize]);
-                            if d[0] * d[0] + d[1] * d[1] < re * re {
-                                m = m.min(pressure[j as usize]);
-                            }
+    velocity.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, u) in chunk.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            let pi = position[i];
+            let list = ctx.neighbours.neighbours(i);
+            let base = match form {
+                PressureGradient::MinPressure => {
+                    let mut m = pressure[i];
+                    for &j in list {
+                        let d = ctx.space.delta(pi, position[j as usize]);
+                        if d[0] * d[0] + d[1] * d[1] < re * re {
+                            m = m.min(pressure[j as usize]);
                         }
-                        -m
                     }
-                    PressureGradient::Symmetric => pressure[i],
-                };
-                let mut g = [0.0; 2];
-                for &j in list {
-                    let d = ctx.space.delta(pi, position[j as usize]);
-                    let r2 = d[0] * d[0] + d[1] * d[1];
-                    let w = weight(r2.sqrt(), re);
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let s = (pressure[j as usize] + base) * w / r2;
-                    g[0] += s * d[0];
-                    g[1] += s * d[1];
+                    -m
                 }
-                u[0] -= coef * g[0];
-                u[1] -= coef * g[1];
+                PressureGradient::Symmetric => pressure[i],
+            };
+            let mut g = [0.0; 2];
+            for &j in list {
+                let d = ctx.space.delta(pi, position[j as usize]);
+                let r2 = d[0] * d[0] + d[1] * d[1];
+                let w = weight(r2.sqrt(), re);
+                if w == 0.0 {
+                    continue;
+                }
+                let s = (pressure[j as usize] + base) * w / r2;
+                g[0] += s * d[0];
+                g[1] += s * d[1];
             }
-        });
+            u[0] -= coef * g[0];
+            u[1] -= coef * g[1];
+        }
+    });
 }

@@ -1,27 +1,38 @@
 //! Strain-rate norm |ε| = (½ ε_ij ε_ij)^½ with ε = ∇u + ∇uᵀ (Eq. 17), the velocity
 //! gradient from the MPS gradient model (Eq. 8). Solid particles have u = 0 (no-slip).
+//!
+//! Solid particles carry the mirrored no-slip velocity of `wall_velocity` so that the
+//! one-sided gradient next to a wall sees the linear profile through the wall.
+//!
+//! The same neighbour pass also gives the confining pressure the rheology sees: a
+//! particle's own pressure, or for a particle at p = 0 (the free surface) the
+//! kernel-weighted (Shepard) mean of its neighbourhood, so that the surface layer keeps
+//! the confinement of the layer under it instead of an unconfined η = 0.
 
 use super::StageContext;
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
 
-/// Writes |ε| of particles `0..out.len()` (material and wall particles), 1/s.
+/// Writes |ε| (1/s) and the confining pressure (Pa) of particles `0..out.len()`
+/// (material and wall particles).
 pub fn strain_rate_norm(
     ctx: &StageContext,
     position: &[[f64; 2]],
     velocity: &[[f64; 2]],
+    pressure: &[f64],
     out: &mut [f64],
+    confining_pressure: &mut [f64],
 ) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient();
-    out.par_chunks_mut(CHUNK)
-        .enumerate()
-        .for_each(|(c, chunk)| {
+    out.par_chunks_mut(CHUNK).zip(confining_pressure.par_chunks_mut(CHUNK)).enumerate().for_each(
+        |(c, (chunk, pbar))| {
             for (k, slot) in chunk.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
                 let (pi, ui) = (position[i], velocity[i]);
                 let mut g = [[0.0f64; 2]; 2];
+                let (mut psum, mut wsum) = (pressure[i], 1.0);
                 for &j in ctx.neighbours.neighbours(i) {
                     let j = j as usize;
                     let d = ctx.space.delta(pi, position[j]);
@@ -30,6 +41,8 @@ pub fn strain_rate_norm(
                     if w == 0.0 {
                         continue;
                     }
+                    psum += w * pressure[j];
+                    wsum += w;
                     let s = w / r2;
                     let du = [velocity[j][0] - ui[0], velocity[j][1] - ui[1]];
                     for a in 0..2 {
@@ -38,12 +51,12 @@ pub fn strain_rate_norm(
                         }
                     }
                 }
-                let (exx, eyy, exy) = (
-                    2.0 * coef * g[0][0],
-                    2.0 * coef * g[1][1],
-                    coef * (g[0][1] + g[1][0]),
-                );
+                let (exx, eyy, exy) = (2.0 * coef * g[0][0], 2.0 * coef * g[1][1], coef * (g[0][1] + g[1][0]));
                 *slot = (0.5 * (exx * exx + eyy * eyy + 2.0 * exy * exy)).sqrt();
+                // Confined particles keep their own pressure; those at p = 0 (free surface)
+                // take the Shepard mean of their neighbourhood.
+                pbar[k] = if pressure[i] > 0.0 { pressure[i] } else { psum / wsum };
             }
-        });
+        },
+    );
 }

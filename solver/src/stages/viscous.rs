@@ -1,6 +1,8 @@
 //! The viscous term ∇·τ / ρ of the predictor (Eq. 3) as the Laplacian model (Eq. 9) with
 //! a pair viscosity η_ij (arithmetic or harmonic mean of the two particles):
-//! (∇·τ)_i = 2D/(λ n0) Σ_j η_ij (u_j − u_i) w_ij, solids at u = 0 (no-slip).
+//! (∇·τ)_i = 2D/(λ n0) Σ_j η_ij (u_j − u_i) w_ij, with solid particles at their mirrored
+//! no-slip velocity (see `wall_velocity`), taken from the start of the step so that the
+//! implicit system stays symmetric positive definite.
 //!
 //! Three treatments: `implicit` solves (I − Δt/ρ L) u* = ũ by Jacobi-preconditioned
 //! conjugate gradients (the system is symmetric positive definite); `substep` splits the
@@ -64,12 +66,7 @@ pub fn explicit_limit(laplacian_max_eigenvalue: f64, kinematic_viscosity: f64) -
 }
 
 impl Viscous {
-    pub fn new(
-        treatment: ViscousSolver,
-        mean: ViscosityMean,
-        tolerance: f64,
-        max_iterations: u32,
-    ) -> Self {
+    pub fn new(treatment: ViscousSolver, mean: ViscosityMean, tolerance: f64, max_iterations: u32) -> Self {
         Self {
             treatment,
             mean,
@@ -85,14 +82,7 @@ impl Viscous {
     }
 
     /// a_ij = scale η_ij w_ij for the rows of material particles; diag_i = Σ_j a_ij.
-    fn build(
-        &mut self,
-        ctx: &StageContext,
-        position: &[[f64; 2]],
-        viscosity: &[f64],
-        material: usize,
-        scale: f64,
-    ) {
+    fn build(&mut self, ctx: &StageContext, position: &[[f64; 2]], viscosity: &[f64], material: usize, scale: f64) {
         let re = ctx.support_radius();
         let nl = ctx.neighbours;
         let entries = nl.start[material];
@@ -109,36 +99,30 @@ impl Viscous {
             pieces.push(head);
             rest = tail;
         }
-        self.diag
-            .par_chunks_mut(CHUNK)
-            .zip(pieces)
-            .enumerate()
-            .for_each(|(c, (chunk, coef))| {
-                let offset = nl.start[c * CHUNK];
-                for (k, d) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let mut sum = 0.0;
-                    for e in nl.start[i]..nl.start[i + 1] {
-                        let j = nl.index[e] as usize;
-                        let dv = ctx.space.delta(position[i], position[j]);
-                        let w = weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re);
-                        let a = scale * pair_viscosity(mean, viscosity[i], viscosity[j]) * w;
-                        coef[e - offset] = a;
-                        sum += a;
-                    }
-                    *d = sum;
+        self.diag.par_chunks_mut(CHUNK).zip(pieces).enumerate().for_each(|(c, (chunk, coef))| {
+            let offset = nl.start[c * CHUNK];
+            for (k, d) in chunk.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let mut sum = 0.0;
+                for e in nl.start[i]..nl.start[i + 1] {
+                    let j = nl.index[e] as usize;
+                    let dv = ctx.space.delta(position[i], position[j]);
+                    let w = weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re);
+                    // A no-slip wall carries the material's own stress: solid neighbours
+                    // (j >= material) use the material particle's viscosity.
+                    let eta =
+                        if j < material { pair_viscosity(mean, viscosity[i], viscosity[j]) } else { viscosity[i] };
+                    let a = scale * eta * w;
+                    coef[e - offset] = a;
+                    sum += a;
                 }
-            });
+                *d = sum;
+            }
+        });
     }
 
     /// y = A x over material rows: y_i = (1 + diag_i) x_i − Σ_{j material} a_ij x_j.
-    fn apply(
-        &self,
-        nl: &crate::neighbours::NeighbourList,
-        material: usize,
-        x: &[[f64; 2]],
-        y: &mut [[f64; 2]],
-    ) {
+    fn apply(&self, nl: &crate::neighbours::NeighbourList, material: usize, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
         let coef = &self.coef;
         let diag = &self.diag;
         y.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
@@ -166,53 +150,42 @@ impl Viscous {
         material: usize,
         dt: f64,
         density: f64,
+        solid_velocity: &[[f64; 2]],
         velocity: &mut [[f64; 2]],
     ) -> ViscousReport {
         let lap = ctx.lattice.laplacian_coefficient();
         match self.treatment {
             ViscousSolver::Implicit => {
                 self.build(ctx, position, viscosity, material, dt / density * lap);
-                self.solve(ctx, material, velocity)
+                self.solve(ctx, material, solid_velocity, velocity)
             }
             ViscousSolver::Substep | ViscousSolver::Explicit => {
-                let nu_max =
-                    reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v) / density;
+                let nu_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v) / density;
                 let limit = explicit_limit(ctx.lattice.laplacian_max_eigenvalue, nu_max);
-                let substeps = if self.treatment == ViscousSolver::Substep {
-                    (dt / limit).ceil().max(1.0) as u32
-                } else {
-                    1
-                };
+                let substeps =
+                    if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
                 self.build(ctx, position, viscosity, material, sub_dt / density * lap);
                 self.q.resize(material, [0.0; 2]);
                 for _ in 0..substeps {
                     let (coef, nl) = (&self.coef, ctx.neighbours);
                     let src = &velocity[..material];
-                    self.q
-                        .par_chunks_mut(CHUNK)
-                        .enumerate()
-                        .for_each(|(c, chunk)| {
-                            for (k, out) in chunk.iter_mut().enumerate() {
-                                let i = c * CHUNK + k;
-                                let mut s = src[i];
-                                for e in nl.start[i]..nl.start[i + 1] {
-                                    let j = nl.index[e] as usize;
-                                    let uj = if j < material { src[j] } else { [0.0; 2] };
-                                    s[0] += coef[e] * (uj[0] - src[i][0]);
-                                    s[1] += coef[e] * (uj[1] - src[i][1]);
-                                }
-                                *out = s;
+                    self.q.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+                        for (k, out) in chunk.iter_mut().enumerate() {
+                            let i = c * CHUNK + k;
+                            let mut s = src[i];
+                            for e in nl.start[i]..nl.start[i + 1] {
+                                let j = nl.index[e] as usize;
+                                let uj = if j < material { src[j] } else { solid_velocity[j] };
+                                s[0] += coef[e] * (uj[0] - src[i][0]);
+                                s[1] += coef[e] * (uj[1] - src[i][1]);
                             }
-                        });
+                            *out = s;
+                        }
+                    });
                     velocity[..material].copy_from_slice(&self.q);
                 }
-                ViscousReport {
-                    iterations: 0,
-                    relative_residual: 0.0,
-                    substeps,
-                    converged: true,
-                }
+                ViscousReport { iterations: 0, relative_residual: 0.0, substeps, converged: true }
             }
         }
     }
@@ -222,6 +195,7 @@ impl Viscous {
         &mut self,
         ctx: &StageContext,
         material: usize,
+        solid_velocity: &[[f64; 2]],
         velocity: &mut [[f64; 2]],
     ) -> ViscousReport {
         let nl = ctx.neighbours;
@@ -229,28 +203,28 @@ impl Viscous {
             v.resize(material, [0.0; 2]);
         }
         let x = &mut velocity[..material];
-        let b = x.to_vec();
-        let dot = |a: &[[f64; 2]], c: &[[f64; 2]]| {
-            reduce::sum(a.len(), |i| a[i][0] * c[i][0] + a[i][1] * c[i][1])
-        };
+        // Right-hand side: ũ plus the known solid velocities' share of the Laplacian.
+        let mut b = x.to_vec();
+        let coef = &self.coef;
+        b.par_iter_mut().enumerate().for_each(|(i, bi)| {
+            for e in nl.start[i]..nl.start[i + 1] {
+                let j = nl.index[e] as usize;
+                if j >= material {
+                    bi[0] += coef[e] * solid_velocity[j][0];
+                    bi[1] += coef[e] * solid_velocity[j][1];
+                }
+            }
+        });
+        let dot = |a: &[[f64; 2]], c: &[[f64; 2]]| reduce::sum(a.len(), |i| a[i][0] * c[i][0] + a[i][1] * c[i][1]);
         let b_norm = dot(&b, &b).sqrt();
         let mut q = std::mem::take(&mut self.q);
         self.apply(nl, material, x, &mut q);
-        let (mut r, mut z, mut p) = (
-            std::mem::take(&mut self.r),
-            std::mem::take(&mut self.z),
-            std::mem::take(&mut self.p),
-        );
+        let (mut r, mut z, mut p) =
+            (std::mem::take(&mut self.r), std::mem::take(&mut self.z), std::mem::take(&mut self.p));
         let diag = &self.diag;
-        r.par_iter_mut()
-            .zip(&q)
-            .zip(&b)
-            .for_each(|((r, q), b)| *r = [b[0] - q[0], b[1] - q[1]]);
+        r.par_iter_mut().zip(&q).zip(&b).for_each(|((r, q), b)| *r = [b[0] - q[0], b[1] - q[1]]);
         let precondition = |r: &[[f64; 2]], z: &mut [[f64; 2]]| {
-            z.par_iter_mut()
-                .zip(r)
-                .zip(diag)
-                .for_each(|((z, r), d)| *z = [r[0] / (1.0 + d), r[1] / (1.0 + d)]);
+            z.par_iter_mut().zip(r).zip(diag).for_each(|((z, r), d)| *z = [r[0] / (1.0 + d), r[1] / (1.0 + d)]);
         };
         precondition(&r, &mut z);
         p.copy_from_slice(&z);

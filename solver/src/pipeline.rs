@@ -363,11 +363,12 @@ impl Simulation {
             viscous_limit,
             self.last_max_acceleration,
         );
-        if let Some(cap) = dt_cap {
-            if cap < dt && cap > 0.0 {
-                dt = cap;
-                limit = StepLimit::Schedule;
-            }
+        if let Some(cap) = dt_cap
+            && cap < dt
+            && cap > 0.0
+        {
+            dt = cap;
+            limit = StepLimit::Schedule;
         }
 
         // Predictor: ũ = u + g Δt, then the viscous term.

@@ -35,7 +35,7 @@ pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)>
         })
         .collect();
     partial.into_iter().flatten().fold(None, |acc: Option<(usize, f64)>, (i, v)| match acc {
-        Some((_, b)) if !(v > b) => acc,
+        Some((_, b)) if v.partial_cmp(&b) != Some(std::cmp::Ordering::Greater) => acc,
         _ => Some((i, v)),
     })
 }

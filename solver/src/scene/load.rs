@@ -132,12 +132,12 @@ pub fn load_scene_str(
         }
     };
     for mut error in validate(&scene) {
-        if !in_override(&error.path) {
-            if let Some(o) = offset_of(&error.path) {
-                let (l, c) = line_column(text, o);
-                error.line = Some(l);
-                error.column = Some(c);
-            }
+        if !in_override(&error.path)
+            && let Some(o) = offset_of(&error.path)
+        {
+            let (l, c) = line_column(text, o);
+            error.line = Some(l);
+            error.column = Some(c);
         }
         error.source_name = Some(source_name.to_string());
         errors.push(error);

@@ -226,7 +226,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
                 }
                 for (k, pair) in line.windows(2).enumerate() {
                     let len = ((pair[1][0] - pair[0][0]).powi(2) + (pair[1][1] - pair[0][1]).powi(2)).sqrt();
-                    if !(len > 0.0) {
+                    if len.is_nan() || len <= 0.0 {
                         c.fail(format!("{p}.polyline.{}", k + 1), "segment of zero length (repeated point)");
                     }
                 }
@@ -306,10 +306,10 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if let Some(v) = probe.half_width_m {
             c.positive(&format!("{p}.half_width_m"), v);
         }
-        if let Some([a, b]) = probe.x_range_m {
-            if !(b > a) {
-                c.fail(format!("{p}.x_range_m"), format!("must be increasing, got [{a}, {b}]"));
-            }
+        if let Some([a, b]) = probe.x_range_m
+            && (b.is_nan() || b <= a)
+        {
+            c.fail(format!("{p}.x_range_m"), format!("must be increasing, got [{a}, {b}]"));
         }
     }
 

@@ -41,10 +41,10 @@ pub fn smooth(
     free: &[bool],
     blend: f64,
     material: usize,
-    pressure: &mut Vec<f64>,
+    pressure: &mut [f64],
 ) {
     let re = ctx.support_radius();
-    let source = pressure.clone();
+    let source = pressure.to_vec();
     pressure[..material].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, p) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;

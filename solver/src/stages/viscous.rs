@@ -9,6 +9,10 @@
 //! explicit update into enough sub-steps to stay under the stability limit; `explicit` is
 //! one forward-Euler update (the time step is then bounded by the viscous limit).
 
+// Rows of the compressed neighbour list are walked by entry index, which addresses the
+// list and its coefficients together.
+#![allow(clippy::needless_range_loop)]
+
 use super::StageContext;
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
@@ -235,7 +239,7 @@ impl Viscous {
         while residual > self.tolerance && report.iterations < self.max_iterations {
             self.apply(nl, material, &p, &mut q);
             let pq = dot(&p, &q);
-            if !(pq > 0.0) {
+            if pq.is_nan() || pq <= 0.0 {
                 break;
             }
             let alpha = rz / pq;

@@ -1,0 +1,51 @@
+//! Helpers shared by the solver's integration tests: load a case with overrides, run it
+//! into a fresh directory, read its CSV probes.
+#![allow(dead_code)]
+
+use grainflow_solver::output::manifest::Manifest;
+use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
+use grainflow_solver::scene::{Scene, load_scene_file};
+use std::path::{Path, PathBuf};
+
+/// Path of a file under the repository's `cases/`.
+pub fn case(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("cases").join(name)
+}
+
+/// A fresh, empty output directory under the target dir.
+pub fn out_dir(label: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../target/test-runs")
+        .join(format!("{label}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub fn load(name: &str, overrides: &[&str]) -> Scene {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    match load_scene_file(&case(name), &overrides) {
+        Ok(l) => l.scene,
+        Err(e) => panic!("{name} does not validate:\n{e}"),
+    }
+}
+
+pub fn run_scene(scene: &Scene, label: &str, threads: usize) -> (Manifest, PathBuf) {
+    let dir = out_dir(label);
+    let options = RunOptions { threads: Some(threads), ..Default::default() };
+    let manifest = run(scene, &dir, &options, &CancelFlag::default(), &mut Silent).unwrap();
+    (manifest, dir)
+}
+
+/// Reads a CSV file into its header and rows of numbers.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+pub fn column(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}

@@ -1,0 +1,158 @@
+//! Physics checks against references nobody here wrote: hydrostatics, the analytic
+//! steady incline solution (NOTES.md, Eqs. 21–23 of the paper), and the stability trap of
+//! the explicit viscous update described in NOTES.md.
+
+mod common;
+use common::{column, load, read_csv, run_scene};
+use grainflow_solver::output::manifest::RunStatus;
+
+const RHO: f64 = 2450.0;
+const G: f64 = 9.81;
+const H: f64 = 0.029;
+
+/// A layer at rest on a flat bed stays at rest and is hydrostatic.
+/// Reference: hydrostatics, bottom pressure ρ g H (H = 0.029 m). Tolerances from the
+/// issue: max speed < 1e-3 m/s after 0.5 s, bed pressure within 5 %.
+#[test]
+fn granular_layer_at_rest_stays_at_rest_with_hydrostatic_bed_pressure() {
+    let scene = load(
+        "incline_periodic.toml",
+        &[
+            "physics.gravity.incline_deg=0",
+            "numerics.particle_spacing_m=0.0029",
+            "time.end_s=0.5",
+            "probes.3.times_s=[0.5]",
+        ],
+    );
+    let (m, dir) = run_scene(&scene, "at-rest", 2);
+    assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+    assert!(m.accuracy.final_max_speed_m_s < 1e-3, "max speed {} m/s", m.accuracy.final_max_speed_m_s);
+    let (h, rows) = read_csv(&dir.join("probes/bed_pressure.csv"));
+    let p = column(&h, "pressure_pa");
+    let mean = rows.iter().map(|r| r[p]).sum::<f64>() / rows.len() as f64;
+    let expected = RHO * G * H;
+    assert!((mean - expected).abs() / expected < 0.05, "bed pressure {mean:.1} Pa vs ρgH = {expected:.1} Pa");
+}
+
+/// The periodic incline reaches the analytic steady state of the μ(I) rheology.
+/// Reference: NOTES.md / paper Eqs. 21–23 (θ = 24.5°, H = 0.029 m, glass beads).
+/// Tolerances from the issue: velocity L2 error < 10 % below the top 10 % of the depth
+/// (the surface layer is where the continuum model and the free-surface treatment are
+/// known to depart, paper §3.1), pressure slope within 5 % of ρ g cos θ, and μ in the
+/// bulk within 5 % of tan θ (the same bound as the pressure, since μ = τ / p).
+#[test]
+fn periodic_incline_matches_the_analytic_steady_profile() {
+    let times = "probes.1.times_s=[2.5, 2.6, 2.7, 2.8, 2.9, 3.0]";
+    let scene = load("incline_periodic.toml", &["numerics.particle_spacing_m=0.0029", "time.end_s=3.0", times]);
+    let (m, dir) = run_scene(&scene, "incline", 2);
+    assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+    let (h, rows) = read_csv(&dir.join("probes/profile_late.csv"));
+    let (cy, cu, cp, cmu) =
+        (column(&h, "y_m"), column(&h, "u_m_s"), column(&h, "pressure_pa"), column(&h, "friction_mu"));
+
+    let theta: f64 = 24.5f64.to_radians();
+    let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
+    let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
+    let analytic = |y: f64| {
+        (2.0 / 3.0)
+            * i_theta
+            * (phi * theta.cos()).sqrt()
+            * (H / d).powf(1.5)
+            * (1.0 - (1.0 - y / H).powf(1.5))
+            * (G * d).sqrt()
+    };
+
+    // Average the samples of each bin over the sampled times.
+    let mut bins: std::collections::BTreeMap<i64, Vec<&Vec<f64>>> = Default::default();
+    for r in &rows {
+        bins.entry((r[cy] * 1e6) as i64).or_default().push(r);
+    }
+    let (mut err2, mut ref2) = (0.0, 0.0);
+    let (mut ys, mut ps, mut mus) = (Vec::new(), Vec::new(), Vec::new());
+    for members in bins.values() {
+        let y = members[0][cy];
+        if y > 0.9 * H {
+            continue;
+        }
+        let mean = |c: usize| members.iter().map(|r| r[c]).sum::<f64>() / members.len() as f64;
+        let (u, ua) = (mean(cu), analytic(y));
+        err2 += (u - ua).powi(2);
+        ref2 += ua * ua;
+        ys.push(y);
+        ps.push(mean(cp));
+        mus.push(mean(cmu));
+    }
+    let l2 = (err2 / ref2).sqrt();
+    assert!(l2 < 0.10, "velocity L2 error {:.3} against the analytic profile", l2);
+
+    let n = ys.len() as f64;
+    let (my, mp) = (ys.iter().sum::<f64>() / n, ps.iter().sum::<f64>() / n);
+    let slope = ys.iter().zip(&ps).map(|(y, p)| (y - my) * (p - mp)).sum::<f64>()
+        / ys.iter().map(|y| (y - my).powi(2)).sum::<f64>();
+    let expected = RHO * G * theta.cos();
+    assert!(
+        (-slope - expected).abs() / expected < 0.05,
+        "pressure slope {:.0} Pa/m vs ρ g cos θ = {expected:.0}",
+        -slope
+    );
+
+    let bulk: Vec<f64> = ys.iter().zip(&mus).filter(|(y, _)| **y < 0.7 * H).map(|(_, m)| *m).collect();
+    let mu_bulk = bulk.iter().sum::<f64>() / bulk.len() as f64;
+    assert!(
+        (mu_bulk - theta.tan()).abs() / theta.tan() < 0.05,
+        "μ in the bulk {mu_bulk:.3} vs tan θ = {:.3}",
+        theta.tan()
+    );
+}
+
+/// The stability trap of NOTES.md: at the paper's Δt = 5e-5 s and l = 2 mm, material at
+/// rest has η = η_t = 500 Pa·s and Δt exceeds the explicit limit 1.17 l²/ν = 2.3e-5 s.
+/// The implicit solve and the sub-stepped update must stay stable there (no guard trip,
+/// speeds of a collapse, not of a blow-up).
+#[test]
+fn viscous_update_is_stable_at_the_papers_time_step_with_eta_500() {
+    for solver in ["implicit", "substep"] {
+        let set = format!("numerics.viscous_solver=\"{solver}\"");
+        let o = [
+            "numerics.particle_spacing_m=0.002",
+            "numerics.dt_s=5e-5",
+            "time.end_s=0.05",
+            "output.snapshot_interval_s=0",
+            &set,
+        ];
+        let scene = load("column_collapse.toml", &o);
+        let (m, _) = run_scene(&scene, &format!("viscous-{solver}"), 2);
+        assert_eq!(m.status, RunStatus::Succeeded, "{solver}: {}", m.message);
+        assert!(m.accuracy.max_speed_m_s < 1.0, "{solver}: max speed {}", m.accuracy.max_speed_m_s);
+    }
+}
+
+/// The same trap in its pure, linear form: a constant viscosity at the paper's ratio
+/// Δt ν / l² = 2.5 (here l = 5 mm, ν = 1.25 m²/s, Δt = 5e-5 s). Forward Euler is then
+/// unstable (growth factor |1 − Δt ν 1.70/l²| = 3.25 per step of the checkerboard mode):
+/// the explicit run must be stopped by a guard with a diagnosis, never produce NaN, while
+/// the implicit and sub-stepped runs stay at rest-like speeds.
+#[test]
+fn explicit_viscous_update_beyond_its_limit_is_stopped_with_a_diagnosis() {
+    let base = [
+        "newtonian.viscosity_pa_s=1250",
+        "numerics.sound_speed_m_s=10",
+        "numerics.dt_s=5e-5",
+        "time.end_s=0.05",
+        "output.snapshot_interval_s=0",
+    ];
+    for (solver, stable) in [("implicit", true), ("substep", true), ("explicit", false)] {
+        let set = format!("numerics.viscous_solver=\"{solver}\"");
+        let mut o = base.to_vec();
+        o.push(&set);
+        let scene = load("water_dam_break.toml", &o);
+        let (m, _) = run_scene(&scene, &format!("linear-viscous-{solver}"), 2);
+        if stable {
+            assert_eq!(m.status, RunStatus::Succeeded, "{solver}: {}", m.message);
+        } else {
+            assert_eq!(m.status, RunStatus::Failed, "explicit should be unstable: {}", m.message);
+            let d = m.diagnosis.expect("a failed run carries a diagnosis");
+            assert!(d.likely_cause.contains("time step") || d.likely_cause.contains("Δt"), "{d}");
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! Scene validation: every kind of bad input is rejected with an error that names its key
+//! (and, for TOML, line and column), all errors of a file at once, never a panic.
+
+use grainflow_solver::scene::{SceneErrors, SceneFormat, load_scene_str};
+
+fn base() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/column_collapse.toml")).unwrap()
+}
+
+fn errors_with(overrides: &[&str]) -> SceneErrors {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &o).expect_err("scene should be rejected")
+}
+
+fn assert_names(errors: &SceneErrors, path: &str, needle: &str) {
+    assert!(
+        errors.0.iter().any(|e| e.path == path && e.message.contains(needle)),
+        "no error at {path} containing '{needle}' in:\n{errors}"
+    );
+}
+
+#[test]
+fn the_case_file_itself_is_valid() {
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &[]).unwrap();
+}
+
+#[test]
+fn ten_kinds_of_bad_input_each_name_their_key() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("numerics.particle_spacing_m=-0.001", "numerics.particle_spacing_m", "> 0"),
+        ("numerics.courant=1.5", "numerics.courant", "(0, 1)"),
+        ("numerics.support_ratio=12", "numerics.support_ratio", "[2, 6]"),
+        ("mu_i.mu_2=0.2", "mu_i.mu_2", "greater than mu_i.mu_s"),
+        ("mu_i.volume_fraction=1.5", "mu_i.volume_fraction", "(0, 1]"),
+        ("material.density_kg_m3=0", "material.density_kg_m3", "(0, 100000]"),
+        ("time.end_s=0", "time.end_s", "(0, 100000]"),
+        ("numerics.sound_speed_m_s=-3", "numerics.sound_speed_m_s", "(0, 100000]"),
+        ("blocks.0.rect.min_m=[-0.04, -0.01]", "blocks.0", "overlaps walls.0"),
+        ("blocks.0.rect.max_m=[0.4, 0.05]", "blocks.0", "not inside the domain"),
+        ("numerics.particle_spacing_m=0.00001", "numerics.particle_spacing_m", "numerics.max_particles"),
+        ("physics.rheology=\"newtonian\"", "newtonian", "table is missing"),
+        ("numerics.free_surface_beta=1.2", "numerics.free_surface_beta", "[0.5, 1)"),
+        ("probes.0.interval_s=-1", "probes.0.interval_s", "> 0"),
+        ("probes.3.name=\"profile_x_m0p04\"", "probes.3.name", "used twice"),
+        ("numerics.viscous_solver=\"magic\"", "numerics.viscous_solver", "unknown variant"),
+        ("guards.max_compression=2", "guards.max_compression", "(0, 1)"),
+    ];
+    for (set, path, needle) in cases {
+        let errors = errors_with(&[set]);
+        assert_names(&errors, path, needle);
+    }
+}
+
+#[test]
+fn unknown_keys_are_all_reported_with_line_and_column() {
+    let text = base()
+        .replace("courant = 0.25", "courant = 0.25\ncourrant = 0.3")
+        .replace("density_kg_m3 = 2500.0", "density_kg_m3 = 2500.0\ncolour = \"red\"");
+    let errors = load_scene_str(&text, SceneFormat::Toml, "x.toml", &[]).unwrap_err();
+    assert_names(&errors, "numerics.courrant", "unknown key");
+    assert_names(&errors, "material.colour", "unknown key");
+    let e = errors.0.iter().find(|e| e.path == "numerics.courrant").unwrap();
+    let line = text.lines().position(|l| l.starts_with("courrant")).unwrap() as u32 + 1;
+    assert_eq!((e.line, e.column), (Some(line), Some(1)), "{e}");
+    assert!(e.to_string().starts_with(&format!("x.toml:{line}:1: error: numerics.courrant")), "{e}");
+}
+
+#[test]
+fn several_range_errors_are_reported_together() {
+    let errors = errors_with(&["numerics.courant=2", "mu_i.i0=-1", "time.end_s=-5"]);
+    assert!(errors.0.len() >= 3, "{errors}");
+    assert_names(&errors, "numerics.courant", "(0, 1)");
+    assert_names(&errors, "mu_i.i0", "> 0");
+    assert_names(&errors, "time.end_s", "(0, 100000]");
+}
+
+#[test]
+fn range_errors_in_the_file_carry_their_line() {
+    let text = base().replace("courant = 0.25", "courant = 7.0");
+    let errors = load_scene_str(&text, SceneFormat::Toml, "x.toml", &[]).unwrap_err();
+    let e = errors.0.iter().find(|e| e.path == "numerics.courant").unwrap();
+    let line = text.lines().position(|l| l.starts_with("courant = 7.0")).unwrap() as u32 + 1;
+    assert_eq!(e.line, Some(line));
+}
+
+#[test]
+fn json_scenes_use_the_same_schema() {
+    let scene = load_scene_str(&base(), SceneFormat::Toml, "c.toml", &[]).unwrap().scene;
+    let json = serde_json::to_string(&scene).unwrap();
+    let back = load_scene_str(&json, SceneFormat::Json, "c.json", &[]).unwrap().scene;
+    assert_eq!(back, scene);
+    let bad = json.replace("\"courant\":0.25", "\"courant\":0.25,\"extra\":1");
+    let errors = load_scene_str(&bad, SceneFormat::Json, "c.json", &[]).unwrap_err();
+    assert_names(&errors, "numerics.extra", "unknown key");
+}
+
+#[test]
+fn malformed_text_and_overrides_are_errors_not_panics() {
+    assert!(load_scene_str("[domain\nmin_m = ", SceneFormat::Toml, "x", &[]).is_err());
+    assert!(load_scene_str("{\"domain\": ", SceneFormat::Json, "x", &[]).is_err());
+    assert!(load_scene_str(&base(), SceneFormat::Toml, "x", &["no_equals_sign".to_string()]).is_err());
+    assert!(load_scene_str(&base(), SceneFormat::Toml, "x", &["probes.99.x_m=1".to_string()]).is_err());
+    let e = load_scene_str(&base(), SceneFormat::Toml, "x", &["numerics.courant=\"fast\"".to_string()]).unwrap_err();
+    assert_names(&e, "numerics.courant", "invalid type");
+}

@@ -125,3 +125,56 @@ pub fn validate(scene_path: &Path, set: &[String], json: bool) -> ExitCode {
         }
     }
 }
+
+/// Where measured throughput figures are cached: `$GRAINFLOW_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/grainflow`, else `~/.cache/grainflow`.
+fn cache_file() -> std::path::PathBuf {
+    let dir = std::env::var_os("GRAINFLOW_CACHE_DIR")
+        .map(std::path::PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("grainflow")))
+        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cache/grainflow")))
+        .unwrap_or_else(|| std::path::PathBuf::from(".grainflow-cache"));
+    dir.join("throughput.json")
+}
+
+pub fn estimate(scene_path: &Path, set: &[String], threads: Option<usize>, recalibrate: bool, json: bool) -> ExitCode {
+    use grainflow_solver::estimate::{calibrate, estimate as estimate_scene};
+    let loaded = match load_scene_file(scene_path, set) {
+        Ok(l) => l,
+        Err(errors) => {
+            eprintln!("{errors}");
+            return ExitCode::from(2);
+        }
+    };
+    let threads_used = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let key = format!("{}:{threads_used}", loaded.scene.sha256());
+    let path = cache_file();
+    let mut cache: serde_json::Map<String, serde_json::Value> =
+        std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let cached = if recalibrate { None } else { cache.get(&key).and_then(|v| v.as_f64()) };
+    let (throughput, source) = match cached {
+        Some(t) => (t, "cached"),
+        None => {
+            let t = calibrate(&loaded.scene, Some(threads_used), 60);
+            cache.insert(key, serde_json::json!(t));
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            let _ = std::fs::write(&path, serde_json::to_string_pretty(&cache).unwrap_or_default());
+            (t, "measured now")
+        }
+    };
+    let e = estimate_scene(&loaded.scene, Some(throughput));
+    if json {
+        println!("{}", serde_json::to_string_pretty(&e).expect("estimate serialises"));
+    } else {
+        println!("{}", scene_path.display());
+        println!("  particles        {} material, {} in all", e.material_particles, e.total_particles);
+        println!("  time step        {:.3e} s ({} limit)", e.dt_s, e.dt_limit);
+        println!("  steps            {}", e.steps);
+        println!("  particle-steps   {:.3e}", e.particle_steps as f64);
+        println!("  throughput       {:.3e} particle-steps/s on {threads_used} threads ({source})", throughput);
+        println!("  predicted wall   {:.1} s", e.predicted_wall_s.unwrap_or(0.0));
+    }
+    ExitCode::SUCCESS
+}

@@ -39,6 +39,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print particle count, Δt, steps and a predicted wall time (calibrated by a short run, cached).
+    Estimate {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Re-measure the throughput even if a cached figure exists.
+        #[arg(long)]
+        recalibrate: bool,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -46,5 +59,8 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
+        Command::Estimate { scene, set, threads, recalibrate, json } => {
+            local::estimate(&scene, &set, threads, recalibrate, json)
+        }
     }
 }

@@ -2,6 +2,7 @@
 //! granular flows (Ke, Jin, Xu & Tai 2020). A library with no async or database code:
 //! scenes in, particles stepped, results written.
 
+pub mod estimate;
 pub mod geometry;
 pub mod guards;
 pub mod kernel;

@@ -116,6 +116,34 @@ impl Solid {
             .map(|s| s.wall)
     }
 
+    /// Non-penetration: if `p` lies inside an active solid (below its surface), the point
+    /// on the surface to put it back on and the outward unit normal there.
+    pub fn push_out(&self, p: [f64; 2], active_gates: &[bool]) -> Option<([f64; 2], [f64; 2])> {
+        for s in &self.shapes {
+            if s.is_gate && !active_gates.get(s.wall).copied().unwrap_or(false) {
+                continue;
+            }
+            let Some(depth) = s.depth(p) else { continue };
+            if depth <= 0.0 {
+                continue;
+            }
+            let normal = match &s.kind {
+                ShapeKind::Rect { min, max } => {
+                    let gaps = [
+                        (p[0] - min[0], [-1.0, 0.0]),
+                        (max[0] - p[0], [1.0, 0.0]),
+                        (p[1] - min[1], [0.0, -1.0]),
+                        (max[1] - p[1], [0.0, 1.0]),
+                    ];
+                    gaps.iter().min_by(|a, b| a.0.total_cmp(&b.0)).map(|g| g.1).unwrap()
+                }
+                ShapeKind::Band { normal, .. } => [-normal[0], -normal[1]],
+            };
+            return Some(([p[0] + normal[0] * depth, p[1] + normal[1] * depth], normal));
+        }
+        None
+    }
+
     /// Bounding box of all shapes, m.
     fn bounds(&self) -> Option<([f64; 2], [f64; 2])> {
         let mut lo = [f64::INFINITY; 2];

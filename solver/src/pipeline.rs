@@ -48,6 +48,8 @@ pub struct RunStatistics {
     pub viscous_iterations_max: u32,
     pub viscous_substeps_total: u64,
     pub viscous_unconverged_steps: u64,
+    /// Particles put back on a wall surface by the wall-collision step.
+    pub wall_collisions: u64,
     /// Steps whose predicted motion outgrew the skin, forcing a second neighbour build.
     pub neighbour_rebuilds: u64,
     /// Mean neighbours per particle with a list (material and wall).
@@ -443,6 +445,18 @@ impl Simulation {
                 pressure::smooth(&ctx, &s.position_star, &s.state.free_surface, blend, material, &mut s.state.pressure);
             });
         }
+        self.timed(T_EOS, |s| {
+            let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+            pressure::extrapolate_to_walls(
+                &ctx,
+                &s.position_star,
+                s.gravity.unwrap_or([0.0, 0.0]),
+                density,
+                material,
+                owners,
+                &mut s.state.pressure,
+            );
+        });
         copy_to_ghosts(&mut self.state.pressure, &self.state.mirror, owners);
 
         // Corrector.
@@ -482,6 +496,22 @@ impl Simulation {
                         p[0] += per;
                     } else if p[0] >= xmin + per {
                         p[0] -= per;
+                    }
+                }
+            }
+            // Wall collision: a particle that ended below a wall surface (closer than half
+            // a spacing to the wall particles) is put back on the surface and loses its
+            // velocity into the wall, so no particle passes through a wall.
+            if !s.scene.walls.is_empty() {
+                for i in 0..material {
+                    if let Some((surface, normal)) = s.solid.push_out(st.position[i], &s.active_gates) {
+                        st.position[i] = surface;
+                        let u = st.velocity[i];
+                        let un = u[0] * normal[0] + u[1] * normal[1];
+                        if un < 0.0 {
+                            st.velocity[i] = [u[0] - un * normal[0], u[1] - un * normal[1]];
+                        }
+                        s.stats.wall_collisions += 1;
                     }
                 }
             }

@@ -120,6 +120,7 @@ pub struct RunStatisticsRecord {
     pub viscous_substeps_total: u64,
     pub neighbour_rebuilds: u64,
     pub mean_neighbours: f64,
+    pub wall_collisions: u64,
 }
 
 impl From<&RunStatistics> for RunStatisticsRecord {
@@ -134,6 +135,7 @@ impl From<&RunStatistics> for RunStatisticsRecord {
             viscous_substeps_total: s.viscous_substeps_total,
             neighbour_rebuilds: s.neighbour_rebuilds,
             mean_neighbours: s.mean_neighbours,
+            wall_collisions: s.wall_collisions,
         }
     }
 }

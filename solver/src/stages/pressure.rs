@@ -62,3 +62,38 @@ pub fn smooth(
         }
     });
 }
+
+/// Wall-particle pressure extrapolated from the material around it (Adami, Hu & Adams
+/// 2012): p_w = Σ_f (p_f + ρ g·(x_w − x_f)) w_wf / Σ_f w_wf, clipped at 0. Unlike the
+/// equation of state, it loads a wall under a thin layer with that layer's weight, so a
+/// wall always pushes back on and gives friction to the material resting on it.
+pub fn extrapolate_to_walls(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    gravity: [f64; 2],
+    density: f64,
+    material: usize,
+    owners: usize,
+    pressure: &mut [f64],
+) {
+    let re = ctx.support_radius();
+    let (fluid, walls) = pressure.split_at_mut(material);
+    let fluid: &[f64] = fluid;
+    walls[..owners - material].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, p) in chunk.iter_mut().enumerate() {
+            let i = material + c * CHUNK + k;
+            let (mut sum, mut wsum) = (0.0, 0.0);
+            for &j in ctx.neighbours.neighbours(i) {
+                let j = j as usize;
+                if j >= material {
+                    continue;
+                }
+                let d = ctx.space.delta(position[j], position[i]);
+                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                sum += w * (fluid[j] + density * (gravity[0] * d[0] + gravity[1] * d[1]));
+                wsum += w;
+            }
+            *p = if wsum > 0.0 { (sum / wsum).max(0.0) } else { 0.0 };
+        }
+    });
+}

@@ -36,7 +36,7 @@ fn ten_kinds_of_bad_input_each_name_their_key() {
         ("time.end_s=0", "time.end_s", "(0, 100000]"),
         ("numerics.sound_speed_m_s=-3", "numerics.sound_speed_m_s", "(0, 100000]"),
         ("blocks.0.rect.min_m=[-0.04, -0.01]", "blocks.0", "overlaps walls.0"),
-        ("blocks.0.rect.max_m=[0.4, 0.05]", "blocks.0", "not inside the domain"),
+        ("blocks.0.rect.max_m=[0.7, 0.05]", "blocks.0", "not inside the domain"),
         ("numerics.particle_spacing_m=0.00001", "numerics.particle_spacing_m", "numerics.max_particles"),
         ("physics.rheology=\"newtonian\"", "newtonian", "table is missing"),
         ("numerics.free_surface_beta=1.2", "numerics.free_surface_beta", "[0.5, 1)"),
@@ -70,7 +70,7 @@ fn several_range_errors_are_reported_together() {
     let errors = errors_with(&["numerics.courant=2", "mu_i.i0=-1", "time.end_s=-5"]);
     assert!(errors.0.len() >= 3, "{errors}");
     assert_names(&errors, "numerics.courant", "(0, 1)");
-    assert_names(&errors, "mu_i.i0", "> 0");
+    assert_names(&errors, "mu_i.i0", "(0, 10]");
     assert_names(&errors, "time.end_s", "(0, 100000]");
 }
 

@@ -133,7 +133,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
                 if m.mu_s >= m.mu_2 {
                     c.fail("mu_i.mu_2", format!("must be greater than mu_i.mu_s ({} <= {})", m.mu_2, m.mu_s));
                 }
-                c.positive("mu_i.i0", m.i0);
+                c.range("mu_i.i0", m.i0, 0.0, 10.0, true, false);
                 c.range("mu_i.grain_diameter_m", m.grain_diameter_m, 0.0, 1.0, true, false);
                 c.range("mu_i.volume_fraction", m.volume_fraction, 0.0, 1.0, true, false);
                 c.range("mu_i.eta_max_pa_s", m.eta_max_pa_s, 0.0, 1e7, true, false);

@@ -1,0 +1,110 @@
+//! Property-based tests: random small valid scenes run stably for a short time; random
+//! invalid scenes and random text are always rejected with an error naming a key, and
+//! nothing panics.
+
+mod common;
+use grainflow_solver::output::manifest::RunStatus;
+use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
+use grainflow_solver::scene::{SceneFormat, load_scene_str};
+use proptest::prelude::*;
+
+fn scene_text(l: f64, width: f64, height: f64, c0_factor: f64, courant: f64, rheology: &str, incline: f64) -> String {
+    let c0 = c0_factor * (2.0 * 9.81 * height).sqrt();
+    let rheology_table = match rheology {
+        "mu_i" => {
+            "[mu_i]\nmu_s = 0.38186\nmu_2 = 0.64322\ni0 = 0.279\ngrain_diameter_m = 0.002\nvolume_fraction = 0.6\n"
+        }
+        "newtonian" => "[newtonian]\nviscosity_pa_s = 0.01\n",
+        _ => "",
+    };
+    format!(
+        r#"
+name = "random"
+[domain]
+min_m = [-0.3, -0.02]
+max_m = [0.3, 0.3]
+[physics]
+gravity = {{ magnitude_m_s2 = 9.81, incline_deg = {incline} }}
+rheology = "{rheology}"
+[material]
+density_kg_m3 = 2000.0
+{rheology_table}
+[numerics]
+particle_spacing_m = {l}
+sound_speed_m_s = {c0}
+courant = {courant}
+[time]
+end_s = 0.01
+[[walls]]
+box = {{ min_m = [-0.3, -0.02], max_m = [0.3, 0.0] }}
+[[blocks]]
+rect = {{ min_m = [{x0}, 0.0], max_m = [{x1}, {height}] }}
+[output]
+snapshot_interval_s = 0
+"#,
+        x0 = -width / 2.0,
+        x1 = width / 2.0,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_valid_scenes_run_stably(
+        l in 0.003f64..0.006,
+        width in 0.03f64..0.1,
+        height in 0.02f64..0.08,
+        c0_factor in 10.0f64..20.0,
+        courant in 0.05f64..0.3,
+        rheology in prop::sample::select(vec!["mu_i", "newtonian", "none"]),
+        incline in -10.0f64..20.0,
+    ) {
+        let text = scene_text(l, width, height, c0_factor, courant, rheology, incline);
+        match load_scene_str(&text, SceneFormat::Toml, "random.toml", &[]) {
+            Err(errors) => {
+                // Rejected: then every error names a key and says why.
+                prop_assert!(errors.0.iter().all(|e| !e.path.is_empty() && !e.message.is_empty()), "{errors}");
+            }
+            Ok(loaded) => {
+                let dir = common::out_dir("prop");
+                let m = run(&loaded.scene, &dir, &RunOptions { threads: Some(1), ..Default::default() }, &CancelFlag::default(), &mut Silent).unwrap();
+                prop_assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+                prop_assert!(m.accuracy.max_speed_m_s.is_finite());
+                prop_assert!(m.accuracy.max_density_deviation < 0.05, "max |n/n0 - 1| = {}", m.accuracy.max_density_deviation);
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_invalid_values_are_rejected_naming_the_key(
+        key in prop::sample::select(vec![
+            "numerics.particle_spacing_m", "numerics.courant", "numerics.sound_speed_m_s", "numerics.support_ratio",
+            "time.end_s", "material.density_kg_m3", "mu_i.mu_s", "mu_i.i0", "mu_i.volume_fraction",
+            "numerics.free_surface_beta", "guards.max_mach",
+        ]),
+        value in prop_oneof![Just(-1.0f64), Just(0.0), Just(1e9), Just(-1e-3), Just(f64::NAN)],
+    ) {
+        let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0);
+        let set = if value.is_nan() { format!("{key}=nan") } else { format!("{key}={value}") };
+        let result = load_scene_str(&text, SceneFormat::Toml, "random.toml", &[set.clone()]);
+        // mu_s = 0 is a valid (frictionless-static) value and courant = 1e9 is invalid, etc.:
+        // the property is that an out-of-range value never passes silently.
+        if let Ok(loaded) = result {
+            let s = loaded.scene;
+            prop_assert!(key == "mu_i.mu_s" && value == 0.0, "{set} was accepted: {:?}", s.numerics);
+        } else if let Err(errors) = result {
+            prop_assert!(errors.0.iter().any(|e| e.path.starts_with(key.split('.').next().unwrap())), "{set}: {errors}");
+        }
+    }
+
+    #[test]
+    fn random_text_never_panics(text in ".{0,200}") {
+        let _ = load_scene_str(&text, SceneFormat::Toml, "x.toml", &[]);
+        let _ = load_scene_str(&text, SceneFormat::Json, "x.json", &[]);
+    }
+}

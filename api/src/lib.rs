@@ -1,0 +1,18 @@
+//! Request and response types of the grainflow HTTP API (`/api/v1`), shared by the server
+//! and its clients: job views and lists, error bodies, websocket messages and the binary
+//! snapshot frame layout.
+
+pub mod error;
+pub mod frame;
+pub mod job;
+pub mod stream;
+
+pub use error::{ErrorBody, ErrorDetail};
+pub use frame::{FrameData, FrameError, FrameView, decode_frame, encode_frame};
+pub use job::{
+    FileEntry, JobLinks, JobList, JobProgress, JobState, JobView, ResultsView, ValidateResponse,
+};
+pub use stream::{StreamMessage, StreamProgress};
+
+/// The path prefix of every route of this API version.
+pub const API_PREFIX: &str = "/api/v1";

@@ -1,0 +1,2 @@
+//! grainflow-server entry point.
+fn main() {}

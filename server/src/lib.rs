@@ -1,1 +1,85 @@
-//! lib
+//! grainflow simulation service: an axum HTTP API over a job table (SQLite or
+//! PostgreSQL), worker tasks that run the solver, websocket streams and stored results.
+
+pub mod config;
+pub mod error;
+pub mod hub;
+pub mod openapi;
+pub mod routes;
+pub mod state;
+pub mod store;
+pub mod time;
+pub mod worker;
+
+pub use config::Config;
+pub use routes::app;
+pub use state::AppState;
+pub use store::Store;
+
+use std::net::SocketAddr;
+use tokio::net::TcpListener;
+use tokio::task::JoinHandle;
+
+/// Any start-up error.
+pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A started service: HTTP server, workers and sweeper.
+pub struct Service {
+    pub addr: SocketAddr,
+    pub state: AppState,
+    server: JoinHandle<()>,
+    workers: Vec<JoinHandle<()>>,
+}
+
+/// Opens the store (running migrations), creates the data directory, and starts the HTTP
+/// server on `listener` with the workers.
+pub async fn start(config: Config, listener: TcpListener) -> Result<Service, BoxError> {
+    std::fs::create_dir_all(config.jobs_dir())?;
+    let store = Store::connect(&config.database_url()).await?;
+    let state = AppState::new(store, config);
+    let addr = listener.local_addr()?;
+    let router = app(state.clone());
+    let mut shutdown = state.shutdown.subscribe();
+    let server = tokio::spawn(async move {
+        let stopping = async move {
+            let _ = shutdown.wait_for(|stop| *stop).await;
+        };
+        if let Err(e) = axum::serve(listener, router)
+            .with_graceful_shutdown(stopping)
+            .await
+        {
+            tracing::error!("http server: {e}");
+        }
+    });
+    let workers = worker::spawn_workers(&state);
+    tracing::info!(%addr, database = state.store.backend(), "grainflow-server listening");
+    Ok(Service {
+        addr,
+        state,
+        server,
+        workers,
+    })
+}
+
+impl Service {
+    /// Graceful shutdown: stop claiming, stop running solvers and re-queue their jobs,
+    /// stop serving, close the pool.
+    pub async fn shutdown(self) {
+        self.state.shutdown.send_replace(true);
+        for flag in self.state.running.lock().expect("running lock").values() {
+            flag.cancel();
+        }
+        for handle in self.workers {
+            let _ = handle.await;
+        }
+        // Open websockets keep the server busy; give it a moment, then stop it.
+        let mut server = self.server;
+        if tokio::time::timeout(std::time::Duration::from_secs(3), &mut server)
+            .await
+            .is_err()
+        {
+            server.abort();
+        }
+        self.state.store.close().await;
+    }
+}

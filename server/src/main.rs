@@ -1,2 +1,43 @@
-//! grainflow-server entry point.
-fn main() {}
+//! `grainflow-server`: parse the configuration, start the service, and shut it down
+//! gracefully on ctrl-c or SIGTERM.
+
+use clap::Parser;
+use grainflow_server::{Config, start};
+
+#[tokio::main]
+async fn main() -> Result<(), grainflow_server::BoxError> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,sqlx=warn,tower_http=info".into()),
+        )
+        .init();
+    let config = Config::parse();
+    let listener = tokio::net::TcpListener::bind(config.listen).await?;
+    let service = start(config, listener).await?;
+    shutdown_signal().await;
+    tracing::info!("shutting down: re-queuing running jobs");
+    service.shutdown().await;
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = terminate => {}
+    }
+}

@@ -1,0 +1,121 @@
+//! `GET /jobs/{id}/stream`: the job websocket. Sends the current state first, then
+//! progress (at most ~10 per second), state changes and the latest snapshot frames
+//! (intermediate frames are dropped for slow clients), and ends with the final state.
+
+use crate::error::ApiError;
+use crate::state::{AppState, job_view};
+use axum::Router;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, State};
+use axum::response::Response;
+use axum::routing::get;
+use grainflow_api::{JobState, StreamMessage};
+use std::time::Duration;
+
+pub fn router() -> Router<AppState> {
+    Router::new().route("/jobs/{id}/stream", get(upgrade))
+}
+
+async fn upgrade(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    ws: WebSocketUpgrade,
+) -> Result<Response, ApiError> {
+    if state.store.get(&id).await?.is_none() {
+        return Err(ApiError::not_found("job"));
+    }
+    Ok(ws.on_upgrade(move |socket| async move {
+        if let Err(e) = watch_job(socket, state, id).await {
+            tracing::debug!("stream ended: {e}");
+        }
+    }))
+}
+
+fn text(message: &StreamMessage) -> Message {
+    Message::Text(serde_json::to_string(message).unwrap_or_default().into())
+}
+
+/// Sends the job's state if it changed; returns true once the job is finished.
+async fn send_state(
+    socket: &mut WebSocket,
+    state: &AppState,
+    id: &str,
+    last: &mut Option<JobState>,
+) -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
+    let Some(row) = state.store.get(id).await? else {
+        return Ok(true);
+    };
+    let job = job_view(&row);
+    let current = job.state;
+    if *last != Some(current) {
+        *last = Some(current);
+        if current.is_terminal() {
+            socket.send(text(&StreamMessage::Final { job })).await?;
+            let _ = socket.send(Message::Close(None)).await;
+            return Ok(true);
+        }
+        socket.send(text(&StreamMessage::State { job })).await?;
+    }
+    Ok(false)
+}
+
+async fn watch_job(
+    mut socket: WebSocket,
+    state: AppState,
+    id: String,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let channel = state.hub.channel(&id);
+    let mut progress = channel.progress.subscribe();
+    let mut frames = channel.frame.subscribe();
+    let mut states = channel.state.subscribe();
+    drop(channel);
+    let mut last = None;
+    // A terminal first state is sent as `state` and then `final`, so every client
+    // sees the current state first.
+    if let Some(row) = state.store.get(&id).await? {
+        let job = job_view(&row);
+        last = Some(job.state);
+        let terminal = job.state.is_terminal();
+        socket
+            .send(text(&StreamMessage::State { job: job.clone() }))
+            .await?;
+        if terminal {
+            socket.send(text(&StreamMessage::Final { job })).await?;
+            let _ = socket.send(Message::Close(None)).await;
+            return Ok(());
+        }
+    }
+    let mut progress_tick = tokio::time::interval(Duration::from_millis(100));
+    let mut poll = tokio::time::interval(Duration::from_millis(500));
+    loop {
+        tokio::select! {
+            _ = progress_tick.tick() => {
+                if progress.has_changed().unwrap_or(false) {
+                    let latest = progress.borrow_and_update().clone();
+                    if let Some(p) = latest {
+                        socket.send(text(&StreamMessage::Progress { progress: p })).await?;
+                    }
+                }
+            }
+            changed = frames.changed() => {
+                if changed.is_err() { return Ok(()); }
+                let latest = frames.borrow_and_update().clone();
+                if let Some(bytes) = latest {
+                    socket.send(Message::Binary(bytes)).await?;
+                }
+            }
+            changed = states.changed() => {
+                if changed.is_err() { return Ok(()); }
+                states.borrow_and_update();
+                if send_state(&mut socket, &state, &id, &mut last).await? { return Ok(()); }
+            }
+            _ = poll.tick() => {
+                if send_state(&mut socket, &state, &id, &mut last).await? { return Ok(()); }
+            }
+            incoming = socket.recv() => match incoming {
+                None | Some(Err(_)) | Some(Ok(Message::Close(_))) => return Ok(()),
+                Some(Ok(_)) => {}
+            },
+        }
+    }
+}

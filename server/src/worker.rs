@@ -1,0 +1,401 @@
+//! Workers and the sweeper. A worker claims a job under a lease, runs the solver on a
+//! blocking thread while a heartbeat renews the lease, records progress and watches for
+//! cancellation, and writes the outcome only while it still holds the lease. The sweeper
+//! re-queues jobs whose worker stopped heartbeating.
+
+use crate::hub::JobChannel;
+use crate::state::AppState;
+use crate::store::{JobRow, Outcome};
+use crate::time::now_ms;
+use axum::body::Bytes;
+use grainflow_api::{FrameView, JobProgress, JobState, StreamProgress, encode_frame};
+use grainflow_solver::output::manifest::RunStatus;
+use grainflow_solver::run::{CancelFlag, Frame, Progress, RunObserver, RunOptions, run};
+use grainflow_solver::scene::Scene;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use tokio::task::JoinHandle;
+
+/// Starts `config.workers` worker tasks and the sweeper.
+pub fn spawn_workers(state: &AppState) -> Vec<JoinHandle<()>> {
+    let mut handles: Vec<JoinHandle<()>> = (0..state.config.workers)
+        .map(|n| {
+            let state = state.clone();
+            let name = format!("pid{}-w{n}-{}", std::process::id(), short_id());
+            tokio::spawn(async move { worker_loop(state, name).await })
+        })
+        .collect();
+    let sweeper = state.clone();
+    handles.push(tokio::spawn(async move { sweeper_loop(sweeper).await }));
+    handles
+}
+
+fn short_id() -> String {
+    uuid::Uuid::new_v4().simple().to_string()[..8].to_string()
+}
+
+async fn worker_loop(state: AppState, name: String) {
+    let mut shutdown = state.shutdown.subscribe();
+    loop {
+        if state.is_shutting_down() {
+            break;
+        }
+        let token = uuid::Uuid::new_v4().to_string();
+        let now = now_ms();
+        let lease_end = now + state.config.lease_ms as i64;
+        match state.store.claim(&name, &token, now, lease_end).await {
+            Ok(Some(job)) => {
+                tracing::info!(job = %job.id, worker = %name, attempt = job.attempts, "claimed");
+                run_job(&state, job, token).await;
+                continue;
+            }
+            Ok(None) => {}
+            Err(e) => tracing::warn!(worker = %name, "claim failed: {e}"),
+        }
+        tokio::select! {
+            _ = state.wake.notified() => {}
+            _ = tokio::time::sleep(Duration::from_millis(500)) => {}
+            _ = shutdown.changed() => {}
+        }
+    }
+    tracing::info!(worker = %name, "worker stopped");
+}
+
+async fn sweeper_loop(state: AppState) {
+    let mut shutdown = state.shutdown.subscribe();
+    let interval = Duration::from_millis(state.config.sweep_ms.max(50));
+    loop {
+        match state.store.sweep(now_ms()).await {
+            Ok(swept) => {
+                for id in &swept.requeued {
+                    tracing::warn!(job = %id, "lease expired; re-queued");
+                    state.hub.notify_state(id, JobState::Queued);
+                }
+                for id in &swept.failed {
+                    tracing::warn!(job = %id, "lease expired; out of attempts");
+                    state.hub.finish(id, JobState::Failed);
+                }
+                for id in &swept.cancelled {
+                    state.hub.finish(id, JobState::Cancelled);
+                }
+                if !swept.requeued.is_empty() {
+                    state.wake.notify_waiters();
+                }
+            }
+            Err(e) => tracing::warn!("sweep failed: {e}"),
+        }
+        tokio::select! {
+            _ = tokio::time::sleep(interval) => {}
+            _ = shutdown.changed() => {}
+        }
+        if state.is_shutting_down() {
+            break;
+        }
+    }
+}
+
+/// Reports of a running solver: progress and frames into the job's live channel, log
+/// lines into `log.txt`.
+struct JobObserver {
+    channel: Arc<JobChannel>,
+    log: Option<std::fs::File>,
+}
+
+impl RunObserver for JobObserver {
+    fn progress(&mut self, p: &Progress) {
+        self.channel.progress.send_replace(Some(StreamProgress {
+            time_s: p.time_s,
+            end_time_s: p.end_time_s,
+            step: p.step,
+            fraction: p.fraction,
+            steps_per_second: p.steps_per_second,
+            wall_s: p.wall_s,
+            eta_s: p.eta_s,
+            dt_s: p.dt_s,
+            max_speed_m_s: p.max_speed_m_s,
+        }));
+    }
+
+    fn frame(&mut self, f: &Frame) {
+        if self.channel.frame.receiver_count() == 0 {
+            return;
+        }
+        let view = FrameView {
+            time_s: f.time_s,
+            step: f.step,
+            positions: &f.positions,
+            kinds: &f.kinds,
+            fields: &f.fields,
+        };
+        if let Ok(bytes) = encode_frame(view) {
+            self.channel.frame.send_replace(Some(Bytes::from(bytes)));
+        }
+    }
+
+    fn log(&mut self, line: &str) {
+        if let Some(file) = &mut self.log {
+            let _ = writeln!(file, "{line}");
+        }
+    }
+}
+
+fn append_log(dir: &Path, line: &str) {
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("log.txt"))
+    {
+        let _ = writeln!(f, "[{}] {line}", crate::time::rfc3339(now_ms()));
+    }
+}
+
+/// Total size of the files under `dir`, bytes.
+pub fn dir_size(dir: &Path) -> u64 {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .map(|e| match e.file_type() {
+            Ok(t) if t.is_dir() => dir_size(&e.path()),
+            Ok(t) if t.is_file() => e.metadata().map_or(0, |m| m.len()),
+            _ => 0,
+        })
+        .sum()
+}
+
+/// The result directory of a job.
+pub fn job_dir(state: &AppState, id: &str) -> PathBuf {
+    state.config.jobs_dir().join(id)
+}
+
+async fn run_job(state: &AppState, job: JobRow, token: String) {
+    let id = job.id.clone();
+    let out_dir = job_dir(state, &id);
+    let channel = state.hub.channel(&id);
+    channel.progress.send_replace(None);
+    state.hub.notify_state(&id, JobState::Running);
+
+    // A fresh directory per attempt, so a re-run never mixes with a dead attempt's files.
+    let prepared = tokio::fs::remove_dir_all(&out_dir)
+        .await
+        .or_else(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                Ok(())
+            } else {
+                Err(e)
+            }
+        })
+        .and(std::fs::create_dir_all(&out_dir));
+    if let Err(e) = prepared {
+        finish(
+            state,
+            &id,
+            &token,
+            failure(format!("cannot create result directory: {e}")),
+        )
+        .await;
+        return;
+    }
+    let dir_text = out_dir.display().to_string();
+    if !matches!(
+        state.store.set_result_dir(&id, &token, &dir_text).await,
+        Ok(true)
+    ) {
+        tracing::warn!(job = %id, "lease lost before start");
+        return;
+    }
+    append_log(
+        &out_dir,
+        &format!(
+            "attempt {} started by worker {}",
+            job.attempts,
+            job.worker.as_deref().unwrap_or("?")
+        ),
+    );
+
+    let scene: Scene = match serde_json::from_str(&job.scene_json) {
+        Ok(scene) => scene,
+        Err(e) => {
+            finish(
+                state,
+                &id,
+                &token,
+                failure(format!("stored scene unreadable: {e}")),
+            )
+            .await;
+            return;
+        }
+    };
+
+    let cancel = CancelFlag::default();
+    state
+        .running
+        .lock()
+        .expect("running lock")
+        .insert(id.clone(), cancel.clone());
+    if state.is_shutting_down() {
+        cancel.cancel();
+    }
+    let lease_lost = Arc::new(AtomicBool::new(false));
+    let heartbeat = tokio::spawn(heartbeat_loop(
+        state.clone(),
+        id.clone(),
+        token.clone(),
+        channel.clone(),
+        cancel.clone(),
+        lease_lost.clone(),
+    ));
+
+    let options = RunOptions {
+        threads: Some(state.config.solver_threads.max(1)),
+        progress_interval: Duration::from_millis(100),
+        frame_interval: Some(Duration::from_millis(state.config.frame_interval_ms)),
+        write_snapshots: true,
+    };
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out_dir.join("log.txt"))
+        .ok();
+    let mut observer = JobObserver {
+        channel: channel.clone(),
+        log,
+    };
+    let run_dir = out_dir.clone();
+    let run_cancel = cancel.clone();
+    let result = tokio::task::spawn_blocking(move || {
+        run(&scene, &run_dir, &options, &run_cancel, &mut observer)
+    })
+    .await;
+    heartbeat.abort();
+    state.running.lock().expect("running lock").remove(&id);
+
+    if lease_lost.load(Ordering::SeqCst) {
+        append_log(&out_dir, "lease lost; this attempt's outcome is discarded");
+        tracing::warn!(job = %id, "lease lost during run; outcome discarded");
+        return;
+    }
+    let last = channel.progress.borrow().clone().map(progress_of);
+    let outcome = match result {
+        Ok(Ok(manifest)) => {
+            let user_cancelled = matches!(
+                state.store.get(&id).await,
+                Ok(Some(row)) if row.job_state() == JobState::Cancelling
+            );
+            if manifest.status == RunStatus::Cancelled
+                && state.is_shutting_down()
+                && !user_cancelled
+            {
+                append_log(&out_dir, "service shutting down; job re-queued");
+                match state.store.requeue(&id, &token).await {
+                    Ok(true) => state.hub.notify_state(&id, JobState::Queued),
+                    Ok(false) => tracing::warn!(job = %id, "re-queue refused: lease lost"),
+                    Err(e) => tracing::warn!(job = %id, "re-queue failed: {e}"),
+                }
+                return;
+            }
+            let job_state = match manifest.status {
+                RunStatus::Succeeded => JobState::Succeeded,
+                RunStatus::Failed => JobState::Failed,
+                RunStatus::Cancelled => JobState::Cancelled,
+            };
+            Outcome {
+                state: job_state,
+                error: (job_state != JobState::Succeeded).then(|| manifest.message.clone()),
+                diagnosis_json: manifest
+                    .diagnosis
+                    .as_ref()
+                    .and_then(|d| serde_json::to_string(d).ok()),
+                result_bytes: None,
+                progress: last.unwrap_or_default(),
+            }
+        }
+        Ok(Err(e)) => failure(format!("solver output error: {e}")),
+        Err(e) => failure(format!("solver panicked: {e}")),
+    };
+    append_log(
+        &out_dir,
+        &format!(
+            "attempt {} finished: {}{}",
+            job.attempts,
+            outcome.state,
+            outcome
+                .error
+                .as_deref()
+                .map(|e| format!(" ({e})"))
+                .unwrap_or_default()
+        ),
+    );
+    finish(state, &id, &token, outcome).await;
+}
+
+fn progress_of(p: StreamProgress) -> JobProgress {
+    JobProgress {
+        time_s: p.time_s,
+        step: p.step,
+        fraction: p.fraction,
+    }
+}
+
+fn failure(message: String) -> Outcome {
+    Outcome {
+        state: JobState::Failed,
+        error: Some(message),
+        diagnosis_json: None,
+        result_bytes: None,
+        progress: JobProgress::default(),
+    }
+}
+
+async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
+    let dir = job_dir(state, id);
+    outcome.result_bytes = Some(
+        tokio::task::spawn_blocking(move || dir_size(&dir))
+            .await
+            .unwrap_or(0) as i64,
+    );
+    match state.store.finish(id, token, now_ms(), &outcome).await {
+        Ok(true) => {
+            tracing::info!(job = %id, state = %outcome.state, "finished");
+            state.hub.finish(id, outcome.state);
+        }
+        Ok(false) => {
+            tracing::warn!(job = %id, "late write refused: attempt no longer holds the lease")
+        }
+        Err(e) => tracing::error!(job = %id, "cannot record outcome: {e}"),
+    }
+}
+
+async fn heartbeat_loop(
+    state: AppState,
+    id: String,
+    token: String,
+    channel: Arc<JobChannel>,
+    cancel: CancelFlag,
+    lease_lost: Arc<AtomicBool>,
+) {
+    let interval = Duration::from_millis(state.config.heartbeat_ms.max(20));
+    loop {
+        tokio::time::sleep(interval).await;
+        let progress = channel.progress.borrow().clone().map(progress_of);
+        let lease_end = now_ms() + state.config.lease_ms as i64;
+        match state
+            .store
+            .heartbeat(&id, &token, lease_end, progress)
+            .await
+        {
+            Ok(Some(JobState::Cancelling)) => cancel.cancel(),
+            Ok(Some(_)) => {}
+            Ok(None) => {
+                lease_lost.store(true, Ordering::SeqCst);
+                cancel.cancel();
+                return;
+            }
+            Err(e) => tracing::warn!(job = %id, "heartbeat failed: {e}"),
+        }
+    }
+}

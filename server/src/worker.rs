@@ -167,6 +167,23 @@ pub fn dir_size(dir: &Path) -> u64 {
         .sum()
 }
 
+/// Creates `dir`, or empties it of everything but `log.txt`.
+fn clear_except_log(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        if entry.file_name() == "log.txt" {
+            continue;
+        }
+        if entry.file_type()?.is_dir() {
+            std::fs::remove_dir_all(entry.path())?;
+        } else {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
+    Ok(())
+}
+
 /// The result directory of a job.
 pub fn job_dir(state: &AppState, id: &str) -> PathBuf {
     state.config.jobs_dir().join(id)
@@ -179,23 +196,18 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     channel.progress.send_replace(None);
     state.hub.notify_state(&id, JobState::Running);
 
-    // A fresh directory per attempt, so a re-run never mixes with a dead attempt's files.
-    let prepared = tokio::fs::remove_dir_all(&out_dir)
+    // A fresh directory per attempt (keeping the log of earlier attempts), so a re-run
+    // never mixes with a dead attempt's files.
+    let prepare_dir = out_dir.clone();
+    let prepared = tokio::task::spawn_blocking(move || clear_except_log(&prepare_dir))
         .await
-        .or_else(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                Ok(())
-            } else {
-                Err(e)
-            }
-        })
-        .and(std::fs::create_dir_all(&out_dir));
+        .unwrap_or_else(|e| Err(std::io::Error::other(e)));
     if let Err(e) = prepared {
         finish(
             state,
             &id,
             &token,
-            failure(format!("cannot create result directory: {e}")),
+            failure(format!("cannot prepare result directory: {e}")),
         )
         .await;
         return;

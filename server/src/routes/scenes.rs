@@ -17,7 +17,8 @@ pub fn router() -> Router<AppState> {
 /// Header carrying `key=value` scene overrides, one per header line.
 pub const OVERRIDE_HEADER: &str = "x-grainflow-override";
 
-/// Reads a scene from a body: TOML by default or for `*/toml`, JSON for `*/json`.
+/// Reads a scene from a body: TOML by default or for `*/toml` (and curl's default form
+/// type), JSON for `*/json`.
 /// Invalid scenes give 422 with every error in `details`; oversized bodies 413.
 pub fn parse_scene(
     headers: &HeaderMap,
@@ -42,7 +43,11 @@ pub fn parse_scene(
         .to_ascii_lowercase();
     let format = if content_type.contains("json") {
         SceneFormat::Json
-    } else if content_type.contains("toml") || content_type.starts_with("text/plain") {
+    } else if content_type.contains("toml")
+        || content_type.starts_with("text/plain")
+        // What `curl --data-binary` sends when no type is given.
+        || content_type.starts_with("application/x-www-form-urlencoded")
+    {
         SceneFormat::Toml
     } else {
         return Err(ApiError::new(

@@ -1,0 +1,289 @@
+//! Test helpers: temporary data directories, fresh SQLite / PostgreSQL databases, an
+//! in-process service on port 0, an HTTP client and a websocket collector.
+
+use futures_util::StreamExt;
+use grainflow_api::{JobView, StreamMessage, decode_frame};
+use grainflow_server::{Config, Service};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use tokio_tungstenite::tungstenite::Message;
+
+/// The small test scene and the overrides that make it fast.
+pub const SCENE_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/column_collapse.toml");
+
+pub fn scene_text() -> String {
+    std::fs::read_to_string(SCENE_PATH).expect("test scene")
+}
+
+/// Overrides for a run of `end_s` simulated seconds at the coarse test resolution.
+pub fn overrides(end_s: f64) -> Vec<String> {
+    vec![
+        format!("time.end_s={end_s}"),
+        "numerics.particle_spacing_m=0.005".to_string(),
+        "output.snapshot_interval_s=0.01".to_string(),
+    ]
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Backend {
+    Sqlite,
+    Postgres,
+}
+
+/// A temporary directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new() -> Self {
+        let dir = std::env::temp_dir().join(format!("grainflow-test-{}", uuid::Uuid::new_v4()));
+        std::fs::create_dir_all(&dir).unwrap();
+        TempDir(dir)
+    }
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A fresh database and data directory; a PostgreSQL database is dropped on drop.
+pub struct TestDb {
+    pub data: TempDir,
+    pub url: String,
+    pg_admin: Option<(String, String)>,
+}
+
+fn pg_admin_url() -> String {
+    std::env::var("GRAINFLOW_TEST_PG_URL")
+        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/test".to_string())
+}
+
+impl TestDb {
+    /// A fresh database, or `None` (after a loud message) when PostgreSQL is unreachable
+    /// outside CI. Under `CI` an unreachable PostgreSQL fails the test.
+    pub async fn new(backend: Backend) -> Option<TestDb> {
+        let data = TempDir::new();
+        match backend {
+            Backend::Sqlite => {
+                let url = format!("sqlite://{}", data.path().join("grainflow.db").display());
+                Some(TestDb {
+                    data,
+                    url,
+                    pg_admin: None,
+                })
+            }
+            Backend::Postgres => {
+                use sqlx::Connection;
+                let admin = pg_admin_url();
+                let mut conn = match tokio::time::timeout(
+                    Duration::from_secs(5),
+                    sqlx::PgConnection::connect(&admin),
+                )
+                .await
+                {
+                    Ok(Ok(conn)) => conn,
+                    failure => {
+                        let why = match failure {
+                            Ok(Err(e)) => e.to_string(),
+                            _ => "timed out".to_string(),
+                        };
+                        if std::env::var_os("CI").is_some() {
+                            panic!("PostgreSQL not reachable at {admin} under CI: {why}");
+                        }
+                        eprintln!("\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n");
+                        return None;
+                    }
+                };
+                let name = format!("grainflow_test_{}", uuid::Uuid::new_v4().simple());
+                sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
+                    .execute(&mut conn)
+                    .await
+                    .expect("create test database");
+                let _ = conn.close().await;
+                let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
+                let url = format!("{base}/{name}");
+                Some(TestDb {
+                    data,
+                    url,
+                    pg_admin: Some((admin, name)),
+                })
+            }
+        }
+    }
+
+    pub fn config(&self) -> Config {
+        let mut config = Config::with_data_dir(self.data.path());
+        config.database_url = Some(self.url.clone());
+        config.heartbeat_ms = 200;
+        config.sweep_ms = 200;
+        config.lease_ms = 5_000;
+        config
+    }
+}
+
+impl Drop for TestDb {
+    fn drop(&mut self) {
+        if let Some((admin, name)) = self.pg_admin.take() {
+            // Drop runs outside any runtime guarantee: use a thread with its own runtime.
+            let _ = std::thread::spawn(move || {
+                let rt = tokio::runtime::Builder::new_current_thread()
+                    .enable_all()
+                    .build()
+                    .unwrap();
+                rt.block_on(async move {
+                    use sqlx::Connection;
+                    if let Ok(mut conn) = sqlx::PgConnection::connect(&admin).await {
+                        let _ = sqlx::query(sqlx::AssertSqlSafe(format!(
+                            "DROP DATABASE IF EXISTS {name} WITH (FORCE)"
+                        )))
+                        .execute(&mut conn)
+                        .await;
+                    }
+                });
+            })
+            .join();
+        }
+    }
+}
+
+/// An in-process service on 127.0.0.1:0 with a client.
+pub struct TestServer {
+    pub service: Option<Service>,
+    pub base: String,
+    pub client: reqwest::Client,
+}
+
+impl TestServer {
+    pub async fn start(config: Config) -> TestServer {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let service = grainflow_server::start(config, listener).await.expect("start service");
+        let base = format!("http://{}", service.addr);
+        TestServer {
+            service: Some(service),
+            base,
+            client: reqwest::Client::new(),
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}/api/v1{path}", self.base)
+    }
+
+    pub fn ws_url(&self, id: &str) -> String {
+        format!("{}/api/v1/jobs/{id}/stream", self.base.replace("http://", "ws://"))
+    }
+
+    pub async fn stop(mut self) {
+        if let Some(service) = self.service.take() {
+            service.shutdown().await;
+        }
+    }
+
+    pub async fn submit_raw(&self, body: String, content_type: &str, overrides: &[String]) -> reqwest::Response {
+        let mut request = self
+            .client
+            .post(self.url("/jobs"))
+            .header("content-type", content_type)
+            .header("x-grainflow-owner", "tests")
+            .body(body);
+        for o in overrides {
+            request = request.header("x-grainflow-override", o);
+        }
+        request.send().await.unwrap()
+    }
+
+    /// Submits the test scene running `end_s` simulated seconds.
+    pub async fn submit(&self, end_s: f64) -> JobView {
+        let response = self.submit_raw(scene_text(), "application/toml", &overrides(end_s)).await;
+        assert_eq!(response.status(), 201, "{}", response.text().await.unwrap());
+        response.json().await.unwrap()
+    }
+
+    pub async fn job(&self, id: &str) -> JobView {
+        let response = self.client.get(self.url(&format!("/jobs/{id}"))).send().await.unwrap();
+        assert_eq!(response.status(), 200);
+        response.json().await.unwrap()
+    }
+
+    /// Polls a job until `done` holds, panicking after `timeout`.
+    pub async fn wait_for(&self, id: &str, timeout: Duration, done: impl Fn(&JobView) -> bool) -> JobView {
+        let start = Instant::now();
+        loop {
+            let job = self.job(id).await;
+            if done(&job) {
+                return job;
+            }
+            assert!(start.elapsed() < timeout, "timed out waiting; job is {job:?}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    pub async fn wait_terminal(&self, id: &str, timeout: Duration) -> JobView {
+        self.wait_for(id, timeout, |j| j.state.is_terminal()).await
+    }
+}
+
+impl Drop for TestServer {
+    fn drop(&mut self) {
+        if let Some(service) = &self.service {
+            service.state.shutdown.send_replace(true);
+        }
+    }
+}
+
+/// What a websocket watcher saw.
+#[derive(Debug, Default)]
+pub struct Watched {
+    pub messages: Vec<StreamMessage>,
+    pub frames: usize,
+    pub final_job: Option<JobView>,
+}
+
+/// Watches a job's stream to its end (or `timeout`), decoding every binary frame.
+pub async fn watch(url: String, timeout: Duration) -> Watched {
+    let (mut socket, _) = tokio_tungstenite::connect_async(url.as_str()).await.expect("websocket");
+    let mut seen = Watched::default();
+    let deadline = tokio::time::Instant::now() + timeout;
+    while let Ok(Some(message)) = tokio::time::timeout_at(deadline, socket.next()).await {
+        match message.expect("websocket message") {
+            Message::Text(text) => {
+                let parsed: StreamMessage = serde_json::from_str(&text).expect("stream message");
+                if let StreamMessage::Final { job } = &parsed {
+                    seen.final_job = Some(job.clone());
+                }
+                seen.messages.push(parsed);
+            }
+            Message::Binary(bytes) => {
+                let frame = decode_frame(&bytes).expect("frame decodes");
+                assert!(!frame.positions.is_empty());
+                assert_eq!(frame.kinds.len(), frame.positions.len());
+                seen.frames += 1;
+            }
+            Message::Close(_) => break,
+            _ => {}
+        }
+    }
+    seen
+}
+
+/// Generates a `_sqlite` and a `_postgres` test from `async fn $name(Backend)`.
+#[macro_export]
+macro_rules! on_both_backends {
+    ($name:ident) => {
+        mod $name {
+            use $crate::common::Backend;
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            async fn sqlite() {
+                super::$name(Backend::Sqlite).await
+            }
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            async fn postgres() {
+                super::$name(Backend::Postgres).await
+            }
+        }
+    };
+}

@@ -35,6 +35,21 @@ fn text(message: &StreamMessage) -> Message {
     Message::Text(serde_json::to_string(message).unwrap_or_default().into())
 }
 
+/// Closes with a handshake: sends Close and waits (briefly) for the client's reply.
+async fn close(socket: &mut WebSocket) {
+    if socket.send(Message::Close(None)).await.is_err() {
+        return;
+    }
+    let _ = tokio::time::timeout(Duration::from_secs(2), async {
+        while let Some(Ok(message)) = socket.recv().await {
+            if matches!(message, Message::Close(_)) {
+                break;
+            }
+        }
+    })
+    .await;
+}
+
 /// Sends the job's state if it changed; returns true once the job is finished.
 async fn send_state(
     socket: &mut WebSocket,
@@ -51,7 +66,7 @@ async fn send_state(
         *last = Some(current);
         if current.is_terminal() {
             socket.send(text(&StreamMessage::Final { job })).await?;
-            let _ = socket.send(Message::Close(None)).await;
+            close(socket).await;
             return Ok(true);
         }
         socket.send(text(&StreamMessage::State { job })).await?;
@@ -68,7 +83,7 @@ async fn watch_job(
     let mut progress = channel.progress.subscribe();
     let mut frames = channel.frame.subscribe();
     let mut states = channel.state.subscribe();
-    drop(channel);
+    // `channel` stays alive with this watcher, so its cells outlive the job's run.
     let mut last = None;
     // A terminal first state is sent as `state` and then `final`, so every client
     // sees the current state first.
@@ -81,7 +96,7 @@ async fn watch_job(
             .await?;
         if terminal {
             socket.send(text(&StreamMessage::Final { job })).await?;
-            let _ = socket.send(Message::Close(None)).await;
+            close(&mut socket).await;
             return Ok(());
         }
     }

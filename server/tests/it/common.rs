@@ -94,7 +94,9 @@ impl TestDb {
                         if std::env::var_os("CI").is_some() {
                             panic!("PostgreSQL not reachable at {admin} under CI: {why}");
                         }
-                        eprintln!("\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n");
+                        eprintln!(
+                            "\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n"
+                        );
                         return None;
                     }
                 };
@@ -160,7 +162,9 @@ pub struct TestServer {
 impl TestServer {
     pub async fn start(config: Config) -> TestServer {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-        let service = grainflow_server::start(config, listener).await.expect("start service");
+        let service = grainflow_server::start(config, listener)
+            .await
+            .expect("start service");
         let base = format!("http://{}", service.addr);
         TestServer {
             service: Some(service),
@@ -174,7 +178,10 @@ impl TestServer {
     }
 
     pub fn ws_url(&self, id: &str) -> String {
-        format!("{}/api/v1/jobs/{id}/stream", self.base.replace("http://", "ws://"))
+        format!(
+            "{}/api/v1/jobs/{id}/stream",
+            self.base.replace("http://", "ws://")
+        )
     }
 
     pub async fn stop(mut self) {
@@ -183,7 +190,12 @@ impl TestServer {
         }
     }
 
-    pub async fn submit_raw(&self, body: String, content_type: &str, overrides: &[String]) -> reqwest::Response {
+    pub async fn submit_raw(
+        &self,
+        body: String,
+        content_type: &str,
+        overrides: &[String],
+    ) -> reqwest::Response {
         let mut request = self
             .client
             .post(self.url("/jobs"))
@@ -198,26 +210,41 @@ impl TestServer {
 
     /// Submits the test scene running `end_s` simulated seconds.
     pub async fn submit(&self, end_s: f64) -> JobView {
-        let response = self.submit_raw(scene_text(), "application/toml", &overrides(end_s)).await;
+        let response = self
+            .submit_raw(scene_text(), "application/toml", &overrides(end_s))
+            .await;
         assert_eq!(response.status(), 201, "{}", response.text().await.unwrap());
         response.json().await.unwrap()
     }
 
     pub async fn job(&self, id: &str) -> JobView {
-        let response = self.client.get(self.url(&format!("/jobs/{id}"))).send().await.unwrap();
+        let response = self
+            .client
+            .get(self.url(&format!("/jobs/{id}")))
+            .send()
+            .await
+            .unwrap();
         assert_eq!(response.status(), 200);
         response.json().await.unwrap()
     }
 
     /// Polls a job until `done` holds, panicking after `timeout`.
-    pub async fn wait_for(&self, id: &str, timeout: Duration, done: impl Fn(&JobView) -> bool) -> JobView {
+    pub async fn wait_for(
+        &self,
+        id: &str,
+        timeout: Duration,
+        done: impl Fn(&JobView) -> bool,
+    ) -> JobView {
         let start = Instant::now();
         loop {
             let job = self.job(id).await;
             if done(&job) {
                 return job;
             }
-            assert!(start.elapsed() < timeout, "timed out waiting; job is {job:?}");
+            assert!(
+                start.elapsed() < timeout,
+                "timed out waiting; job is {job:?}"
+            );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     }
@@ -245,11 +272,20 @@ pub struct Watched {
 
 /// Watches a job's stream to its end (or `timeout`), decoding every binary frame.
 pub async fn watch(url: String, timeout: Duration) -> Watched {
-    let (mut socket, _) = tokio_tungstenite::connect_async(url.as_str()).await.expect("websocket");
+    let (mut socket, _) = tokio_tungstenite::connect_async(url.as_str())
+        .await
+        .expect("websocket");
     let mut seen = Watched::default();
     let deadline = tokio::time::Instant::now() + timeout;
     while let Ok(Some(message)) = tokio::time::timeout_at(deadline, socket.next()).await {
-        match message.expect("websocket message") {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => panic!(
+                "websocket error {e} after {:?} ({} frames)",
+                seen.messages, seen.frames
+            ),
+        };
+        match message {
             Message::Text(text) => {
                 let parsed: StreamMessage = serde_json::from_str(&text).expect("stream message");
                 if let StreamMessage::Final { job } = &parsed {
@@ -263,7 +299,7 @@ pub async fn watch(url: String, timeout: Duration) -> Watched {
                 assert_eq!(frame.kinds.len(), frame.positions.len());
                 seen.frames += 1;
             }
-            Message::Close(_) => break,
+            Message::Close(_) => {}
             _ => {}
         }
     }

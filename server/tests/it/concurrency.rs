@@ -7,7 +7,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 async fn twenty_jobs_ten_watchers(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let mut config = db.config();
     config.workers = 2;
     let server = Arc::new(TestServer::start(config).await);
@@ -34,7 +36,9 @@ async fn twenty_jobs_ten_watchers(backend: Backend) {
         assert_eq!(last.state, JobState::Succeeded);
     }
     for job in &jobs {
-        let done = server.wait_terminal(&job.id, Duration::from_secs(180)).await;
+        let done = server
+            .wait_terminal(&job.id, Duration::from_secs(180))
+            .await;
         assert_eq!(done.state, JobState::Succeeded);
         assert_eq!(done.attempts, 1);
     }
@@ -43,4 +47,3 @@ async fn twenty_jobs_ten_watchers(backend: Backend) {
     }
 }
 on_both_backends!(twenty_jobs_ten_watchers);
-

@@ -6,7 +6,9 @@ use grainflow_api::{JobState, JobView, ResultsView};
 use std::time::{Duration, Instant};
 
 async fn cancel_running_job(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let server = TestServer::start(db.config()).await;
     let job = server.submit(5.0).await;
     server
@@ -26,7 +28,10 @@ async fn cancel_running_job(backend: Backend) {
         .unwrap();
     assert_eq!(response.status(), 200);
     let view: JobView = response.json().await.unwrap();
-    assert!(matches!(view.state, JobState::Cancelling | JobState::Cancelled));
+    assert!(matches!(
+        view.state,
+        JobState::Cancelling | JobState::Cancelled
+    ));
     let done = server.wait_terminal(&job.id, Duration::from_secs(2)).await;
     assert!(asked.elapsed() < Duration::from_secs(2));
     assert_eq!(done.state, JobState::Cancelled, "{done:?}");
@@ -70,12 +75,16 @@ async fn cancel_running_job(backend: Backend) {
 on_both_backends!(cancel_running_job);
 
 async fn cancel_queued_and_refuse_deleting_running(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let server = TestServer::start(db.config()).await;
     let long = server.submit(5.0).await;
     let queued = server.submit(0.02).await;
     server
-        .wait_for(&long.id, Duration::from_secs(60), |j| j.state == JobState::Running)
+        .wait_for(&long.id, Duration::from_secs(60), |j| {
+            j.state == JobState::Running
+        })
         .await;
     let response = server
         .client

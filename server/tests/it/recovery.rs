@@ -15,7 +15,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     // A "worker" claims the job and then dies: it never heartbeats.
     let store = Store::connect(&db.url).await.unwrap();
     let scene = load_scene_str(&scene_text(), SceneFormat::Toml, "test", &overrides(0.02))
@@ -35,20 +37,35 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
         .await
         .unwrap();
     let now = now_ms();
-    let dead = store.claim("dead-worker", "dead-token", now, now + 600).await.unwrap();
+    let dead = store
+        .claim("dead-worker", "dead-token", now, now + 600)
+        .await
+        .unwrap();
     assert_eq!(dead.unwrap().id, id);
-    assert!(store.claim("other", "t2", now, now + 600).await.unwrap().is_none());
+    assert!(
+        store
+            .claim("other", "t2", now, now + 600)
+            .await
+            .unwrap()
+            .is_none()
+    );
 
     let mut config = db.config();
     config.lease_ms = 1_000;
     let server = TestServer::start(config).await;
     let done = server.wait_terminal(&id, Duration::from_secs(60)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
-    assert_eq!(done.attempts, 2, "claimed once by the dead worker, once by the live one");
+    assert_eq!(
+        done.attempts, 2,
+        "claimed once by the dead worker, once by the live one"
+    );
 
     // The dead attempt wakes up: its heartbeat and its outcome are refused.
     assert_eq!(
-        store.heartbeat(&id, "dead-token", now_ms() + 1000, None).await.unwrap(),
+        store
+            .heartbeat(&id, "dead-token", now_ms() + 1000, None)
+            .await
+            .unwrap(),
         None
     );
     let late = Outcome {
@@ -58,12 +75,18 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
         result_bytes: None,
         progress: JobProgress::default(),
     };
-    assert!(!store.finish(&id, "dead-token", now_ms(), &late).await.unwrap());
+    assert!(
+        !store
+            .finish(&id, "dead-token", now_ms(), &late)
+            .await
+            .unwrap()
+    );
     let after = server.job(&id).await;
     assert_eq!(after.state, JobState::Succeeded);
     assert_eq!(after.attempts, 2);
     assert!(after.error.is_none());
-    let log = std::fs::read_to_string(db.data.path().join("jobs").join(&id).join("log.txt")).unwrap();
+    let log =
+        std::fs::read_to_string(db.data.path().join("jobs").join(&id).join("log.txt")).unwrap();
     assert_eq!(log.matches("finished: succeeded").count(), 1, "{log}");
     store.close().await;
     server.stop().await;
@@ -71,10 +94,14 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
 on_both_backends!(stopped_heartbeat_is_requeued_once);
 
 async fn restart_keeps_queue_and_results(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let first = TestServer::start(db.config()).await;
     let finished = first.submit(0.02).await;
-    first.wait_terminal(&finished.id, Duration::from_secs(60)).await;
+    first
+        .wait_terminal(&finished.id, Duration::from_secs(60))
+        .await;
     first.stop().await;
 
     // Jobs queued while no worker runs...
@@ -97,7 +124,10 @@ async fn restart_keeps_queue_and_results(backend: Backend) {
     }
     let manifest = third
         .client
-        .get(third.url(&format!("/jobs/{}/results/files/manifest.json", finished.id)))
+        .get(third.url(&format!(
+            "/jobs/{}/results/files/manifest.json",
+            finished.id
+        )))
         .send()
         .await
         .unwrap();
@@ -200,7 +230,10 @@ async fn sigkilled_server_job_completes_once_after_restart() {
         if now.state == JobState::Running {
             break;
         }
-        assert!(start.elapsed() < Duration::from_secs(30), "never ran: {now:?}");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "never ran: {now:?}"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     tokio::time::sleep(Duration::from_millis(300)).await;
@@ -214,13 +247,19 @@ async fn sigkilled_server_job_completes_once_after_restart() {
         if now.state.is_terminal() {
             break now;
         }
-        assert!(start.elapsed() < Duration::from_secs(90), "never finished: {now:?}");
+        assert!(
+            start.elapsed() < Duration::from_secs(90),
+            "never finished: {now:?}"
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     };
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(done.attempts, 2, "{done:?}");
     let log = client
-        .get(format!("{}/jobs/{}/results/files/log.txt", second.base, job.id))
+        .get(format!(
+            "{}/jobs/{}/results/files/log.txt",
+            second.base, job.id
+        ))
         .send()
         .await
         .unwrap()

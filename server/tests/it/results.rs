@@ -12,9 +12,19 @@ async fn path_traversal_is_refused() {
     server.wait_terminal(&job.id, Duration::from_secs(60)).await;
     let base = server.url(&format!("/jobs/{}/results/files", job.id));
 
-    let ok = server.client.get(format!("{base}/manifest.json")).send().await.unwrap();
+    let ok = server
+        .client
+        .get(format!("{base}/manifest.json"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(ok.status(), 200);
-    let nested = server.client.get(format!("{base}/probes/surface.csv")).send().await.unwrap();
+    let nested = server
+        .client
+        .get(format!("{base}/probes/surface.csv"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(nested.status(), 200);
 
     for attack in [
@@ -25,7 +35,12 @@ async fn path_traversal_is_refused() {
         "..%5C..%5Csecret.txt",
         "probes/..%2F..%2F..%2Fsecret.txt",
     ] {
-        let response = server.client.get(format!("{base}/{attack}")).send().await.unwrap();
+        let response = server
+            .client
+            .get(format!("{base}/{attack}"))
+            .send()
+            .await
+            .unwrap();
         let status = response.status();
         let body = response.text().await.unwrap();
         assert!(
@@ -42,7 +57,12 @@ async fn path_traversal_is_refused() {
     {
         std::os::unix::fs::symlink(db.data.path().join("secret.txt"), dir.join("link.txt"))
             .unwrap();
-        let response = server.client.get(format!("{base}/link.txt")).send().await.unwrap();
+        let response = server
+            .client
+            .get(format!("{base}/link.txt"))
+            .send()
+            .await
+            .unwrap();
         assert_eq!(response.status(), 400);
     }
     server.stop().await;

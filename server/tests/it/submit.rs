@@ -7,7 +7,9 @@ use grainflow_api::{ErrorBody, JobList, JobState, ResultsView, StreamMessage, Va
 use std::time::Duration;
 
 async fn submit_stream_download(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let mut config = db.config();
     config.frame_interval_ms = 10;
     let server = TestServer::start(config).await;
@@ -23,7 +25,10 @@ async fn submit_stream_download(backend: Backend) {
     );
     let final_job = seen.final_job.expect("stream ends with the final state");
     assert_eq!(final_job.state, JobState::Succeeded, "{final_job:?}");
-    assert!(matches!(seen.messages.last(), Some(StreamMessage::Final { .. })));
+    assert!(matches!(
+        seen.messages.last(),
+        Some(StreamMessage::Final { .. })
+    ));
     assert!(seen.frames > 0, "at least one snapshot frame streamed");
 
     let job = server.job(&job.id).await;
@@ -47,7 +52,11 @@ async fn submit_stream_download(backend: Backend) {
     for expected in ["manifest.json", "log.txt", "snapshots.pvd"] {
         assert!(paths.contains(&expected), "{expected} in {paths:?}");
     }
-    assert!(paths.iter().any(|p| p.starts_with("snapshots/") && p.ends_with(".vtu")));
+    assert!(
+        paths
+            .iter()
+            .any(|p| p.starts_with("snapshots/") && p.ends_with(".vtu"))
+    );
     assert_eq!(results.total_size_bytes, job.result_size_bytes.unwrap());
 
     let manifest = server
@@ -74,7 +83,10 @@ async fn submit_stream_download(backend: Backend) {
         .unwrap()
         .map(|e| e.unwrap().path().unwrap().display().to_string())
         .collect();
-    assert!(names.contains(&format!("{}/manifest.json", job.id)), "{names:?}");
+    assert!(
+        names.contains(&format!("{}/manifest.json", job.id)),
+        "{names:?}"
+    );
     assert!(names.iter().any(|n| n.ends_with(".vtu")));
 
     let list: JobList = server
@@ -103,7 +115,9 @@ async fn submit_stream_download(backend: Backend) {
 on_both_backends!(submit_stream_download);
 
 async fn invalid_scene_creates_no_job(backend: Backend) {
-    let Some(db) = TestDb::new(backend).await else { return };
+    let Some(db) = TestDb::new(backend).await else {
+        return;
+    };
     let mut config = db.config();
     config.max_body_bytes = 64 * 1024;
     let server = TestServer::start(config).await;
@@ -116,7 +130,20 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
     let body: ErrorBody = response.json().await.unwrap();
     assert_eq!(body.error.code, "invalid_scene");
     let details = body.error.details.as_array().expect("details is a list");
-    assert!(!details.is_empty());
+    assert_eq!(details[0]["path"], "name");
+    assert!(details[0]["line"].is_number(), "{details:?}");
+
+    let bad_values = [
+        "time.end_s=-1".to_string(),
+        "numerics.particle_spacing_m=-0.005".to_string(),
+    ];
+    let response = server
+        .submit_raw(scene_text(), "application/toml", &bad_values)
+        .await;
+    assert_eq!(response.status(), 422);
+    let body: ErrorBody = response.json().await.unwrap();
+    let details = body.error.details.as_array().expect("details is a list");
+    assert!(details.len() >= 2, "every error is reported: {details:?}");
     for d in details {
         assert!(d["path"].is_string() && d["message"].is_string(), "{d}");
     }
@@ -126,7 +153,7 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
         .await;
     assert_eq!(response.status(), 422);
     let body: ErrorBody = response.json().await.unwrap();
-    assert!(body.error.details.as_array().unwrap().len() > 1, "every error is reported");
+    assert!(!body.error.details.as_array().unwrap().is_empty());
 
     let huge = "#".repeat(100 * 1024);
     let response = server.submit_raw(huge, "application/toml", &[]).await;
@@ -221,7 +248,12 @@ async fn validate_health_openapi() {
         assert!(doc["paths"][path].is_object(), "openapi covers {path}");
     }
 
-    let missing = server.client.get(server.url("/jobs/nope")).send().await.unwrap();
+    let missing = server
+        .client
+        .get(server.url("/jobs/nope"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(missing.status(), 404);
     let body: ErrorBody = missing.json().await.unwrap();
     assert_eq!(body.error.code, "not_found");

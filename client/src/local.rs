@@ -45,13 +45,7 @@ impl RunObserver for Reporter {
     }
 }
 
-pub fn run(
-    scene_path: &Path,
-    out: &Path,
-    threads: Option<usize>,
-    set: &[String],
-    json: bool,
-) -> ExitCode {
+pub fn run(scene_path: &Path, out: &Path, threads: Option<usize>, set: &[String], json: bool) -> ExitCode {
     let loaded = match load_scene_file(scene_path, set) {
         Ok(l) => l,
         Err(errors) => {
@@ -70,19 +64,11 @@ pub fn run(
     }
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = ProgressBar::new(1000);
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}").expect("valid template"),
-        );
+        bar.set_style(ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}").expect("valid template"));
         bar
     });
-    let mut reporter = Reporter {
-        bar,
-        last_line: Instant::now(),
-    };
-    let options = RunOptions {
-        threads,
-        ..Default::default()
-    };
+    let mut reporter = Reporter { bar, last_line: Instant::now() };
+    let options = RunOptions { threads, ..Default::default() };
     let manifest = match run_scene(&loaded.scene, out, &options, &cancel, &mut reporter) {
         Ok(m) => m,
         Err(e) => {
@@ -94,10 +80,7 @@ pub fn run(
         bar.finish_and_clear();
     }
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&manifest).expect("manifest serialises")
-        );
+        println!("{}", serde_json::to_string_pretty(&manifest).expect("manifest serialises"));
     } else {
         println!("{}", manifest.message);
         println!(
@@ -127,20 +110,13 @@ pub fn validate(scene_path: &Path, set: &[String], json: bool) -> ExitCode {
                     serde_json::json!({"valid": true, "scene": loaded.scene, "sha256": loaded.scene.sha256()})
                 );
             } else {
-                println!(
-                    "{}: valid (sha256 {})",
-                    scene_path.display(),
-                    loaded.scene.sha256()
-                );
+                println!("{}: valid (sha256 {})", scene_path.display(), loaded.scene.sha256());
             }
             ExitCode::SUCCESS
         }
         Err(errors) => {
             if json {
-                println!(
-                    "{}",
-                    serde_json::json!({"valid": false, "errors": errors.0})
-                );
+                println!("{}", serde_json::json!({"valid": false, "errors": errors.0}));
             } else {
                 eprintln!("{errors}");
                 eprintln!("{} error(s)", errors.0.len());
@@ -148,4 +124,57 @@ pub fn validate(scene_path: &Path, set: &[String], json: bool) -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// Where measured throughput figures are cached: `$GRAINFLOW_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/grainflow`, else `~/.cache/grainflow`.
+fn cache_file() -> std::path::PathBuf {
+    let dir = std::env::var_os("GRAINFLOW_CACHE_DIR")
+        .map(std::path::PathBuf::from)
+        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| std::path::PathBuf::from(d).join("grainflow")))
+        .or_else(|| std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".cache/grainflow")))
+        .unwrap_or_else(|| std::path::PathBuf::from(".grainflow-cache"));
+    dir.join("throughput.json")
+}
+
+pub fn estimate(scene_path: &Path, set: &[String], threads: Option<usize>, recalibrate: bool, json: bool) -> ExitCode {
+    use grainflow_solver::estimate::{calibrate, estimate as estimate_scene};
+    let loaded = match load_scene_file(scene_path, set) {
+        Ok(l) => l,
+        Err(errors) => {
+            eprintln!("{errors}");
+            return ExitCode::from(2);
+        }
+    };
+    let threads_used = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let key = format!("{}:{threads_used}", loaded.scene.sha256());
+    let path = cache_file();
+    let mut cache: serde_json::Map<String, serde_json::Value> =
+        std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let cached = if recalibrate { None } else { cache.get(&key).and_then(|v| v.as_f64()) };
+    let (throughput, source) = match cached {
+        Some(t) => (t, "cached"),
+        None => {
+            let t = calibrate(&loaded.scene, Some(threads_used), 60);
+            cache.insert(key, serde_json::json!(t));
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            let _ = std::fs::write(&path, serde_json::to_string_pretty(&cache).unwrap_or_default());
+            (t, "measured now")
+        }
+    };
+    let e = estimate_scene(&loaded.scene, Some(throughput));
+    if json {
+        println!("{}", serde_json::to_string_pretty(&e).expect("estimate serialises"));
+    } else {
+        println!("{}", scene_path.display());
+        println!("  particles        {} material, {} in all", e.material_particles, e.total_particles);
+        println!("  time step        {:.3e} s ({} limit)", e.dt_s, e.dt_limit);
+        println!("  steps            {}", e.steps);
+        println!("  particle-steps   {:.3e}", e.particle_steps as f64);
+        println!("  throughput       {:.3e} particle-steps/s on {threads_used} threads ({source})", throughput);
+        println!("  predicted wall   {:.1} s", e.predicted_wall_s.unwrap_or(0.0));
+    }
+    ExitCode::SUCCESS
 }

@@ -7,11 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(
-    name = "grainflow",
-    version,
-    about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)"
-)]
+#[command(name = "grainflow", version, about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -43,18 +39,28 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print particle count, Δt, steps and a predicted wall time (calibrated by a short run, cached).
+    Estimate {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Re-measure the throughput even if a cached figure exists.
+        #[arg(long)]
+        recalibrate: bool,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run {
-            scene,
-            out,
-            threads,
-            set,
-            json,
-        } => local::run(&scene, &out, threads, &set, json),
+        Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
+        Command::Estimate { scene, set, threads, recalibrate, json } => {
+            local::estimate(&scene, &set, threads, recalibrate, json)
+        }
     }
 }

@@ -20,13 +20,7 @@ pub struct ErrorDetail {
 
 impl ErrorBody {
     pub fn new(code: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            error: ErrorDetail {
-                code: code.into(),
-                message: message.into(),
-                details: serde_json::Value::Null,
-            },
-        }
+        Self { error: ErrorDetail { code: code.into(), message: message.into(), details: serde_json::Value::Null } }
     }
 
     pub fn with_details(mut self, details: serde_json::Value) -> Self {

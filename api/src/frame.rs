@@ -126,10 +126,7 @@ impl<'a> Reader<'a> {
     }
     fn f32s(&mut self, n: usize) -> Result<Vec<f32>, FrameError> {
         let raw = self.take(n.checked_mul(4).ok_or(FrameError::Truncated)?)?;
-        Ok(raw
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().expect("chunk of 4")))
-            .collect())
+        Ok(raw.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("chunk of 4"))).collect())
     }
 }
 
@@ -160,13 +157,7 @@ pub fn decode_frame(bytes: &[u8]) -> Result<FrameData, FrameError> {
     for name in names {
         fields.push((name, r.f32s(n)?));
     }
-    Ok(FrameData {
-        time_s,
-        step,
-        positions,
-        kinds,
-        fields,
-    })
+    Ok(FrameData { time_s, step, positions, kinds, fields })
 }
 
 #[cfg(test)]
@@ -180,17 +171,11 @@ mod tests {
             step: 42,
             positions: vec![[0.0, 1.0], [2.5, -3.0]],
             kinds: vec![0, 1],
-            fields: vec![
-                ("pressure".into(), vec![1.0, 2.0]),
-                ("velocity_x".into(), vec![-1.0, 0.5]),
-            ],
+            fields: vec![("pressure".into(), vec![1.0, 2.0]), ("velocity_x".into(), vec![-1.0, 0.5])],
         };
         let bytes = encode_frame(frame.view()).unwrap();
         assert_eq!(&bytes[..4], b"GFFR");
         assert_eq!(decode_frame(&bytes).unwrap(), frame);
-        assert_eq!(
-            decode_frame(&bytes[..bytes.len() - 1]),
-            Err(FrameError::Truncated)
-        );
+        assert_eq!(decode_frame(&bytes[..bytes.len() - 1]), Err(FrameError::Truncated));
     }
 }

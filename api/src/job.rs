@@ -41,10 +41,7 @@ impl JobState {
 
     /// True once the job will never change again.
     pub fn is_terminal(self) -> bool {
-        matches!(
-            self,
-            JobState::Succeeded | JobState::Failed | JobState::Cancelled
-        )
+        matches!(self, JobState::Succeeded | JobState::Failed | JobState::Cancelled)
     }
 }
 
@@ -57,10 +54,7 @@ impl fmt::Display for JobState {
 impl FromStr for JobState {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        JobState::ALL
-            .into_iter()
-            .find(|state| state.as_str() == s)
-            .ok_or_else(|| format!("unknown job state `{s}`"))
+        JobState::ALL.into_iter().find(|state| state.as_str() == s).ok_or_else(|| format!("unknown job state `{s}`"))
     }
 }
 
@@ -160,6 +154,7 @@ pub struct ValidateResponse {
     pub scene_sha256: String,
     /// The scene with every default filled in.
     pub canonical_scene: serde_json::Value,
-    /// Cost estimate; null until the solver exposes one.
+    /// The solver's cost estimate (particle counts, Δt, steps, particle-steps; a predicted
+    /// wall time once a throughput figure is known).
     pub estimate: Option<serde_json::Value>,
 }

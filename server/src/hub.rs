@@ -19,11 +19,7 @@ pub struct JobChannel {
 
 impl JobChannel {
     fn new() -> Self {
-        Self {
-            progress: watch::Sender::new(None),
-            frame: watch::Sender::new(None),
-            state: watch::Sender::new(None),
-        }
+        Self { progress: watch::Sender::new(None), frame: watch::Sender::new(None), state: watch::Sender::new(None) }
     }
 }
 
@@ -37,9 +33,7 @@ impl Hub {
     /// The channel of a job, created if needed.
     pub fn channel(&self, id: &str) -> Arc<JobChannel> {
         let mut map = self.channels.lock().expect("hub lock");
-        map.entry(id.to_string())
-            .or_insert_with(|| Arc::new(JobChannel::new()))
-            .clone()
+        map.entry(id.to_string()).or_insert_with(|| Arc::new(JobChannel::new())).clone()
     }
 
     /// Tells watchers of a job that its state changed.

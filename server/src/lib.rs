@@ -44,21 +44,13 @@ pub async fn start(config: Config, listener: TcpListener) -> Result<Service, Box
         let stopping = async move {
             let _ = shutdown.wait_for(|stop| *stop).await;
         };
-        if let Err(e) = axum::serve(listener, router)
-            .with_graceful_shutdown(stopping)
-            .await
-        {
+        if let Err(e) = axum::serve(listener, router).with_graceful_shutdown(stopping).await {
             tracing::error!("http server: {e}");
         }
     });
     let workers = worker::spawn_workers(&state);
     tracing::info!(%addr, database = state.store.backend(), "grainflow-server listening");
-    Ok(Service {
-        addr,
-        state,
-        server,
-        workers,
-    })
+    Ok(Service { addr, state, server, workers })
 }
 
 impl Service {
@@ -74,10 +66,7 @@ impl Service {
         }
         // Open websockets keep the server busy; give it a moment, then stop it.
         let mut server = self.server;
-        if tokio::time::timeout(std::time::Duration::from_secs(3), &mut server)
-            .await
-            .is_err()
-        {
+        if tokio::time::timeout(std::time::Duration::from_secs(3), &mut server).await.is_err() {
             server.abort();
         }
         self.state.store.close().await;

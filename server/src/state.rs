@@ -80,10 +80,7 @@ pub fn job_view(row: &JobRow) -> JobView {
             fraction: row.progress_fraction,
         },
         error: row.error.clone(),
-        diagnosis: row
-            .diagnosis_json
-            .as_deref()
-            .and_then(|d| serde_json::from_str(d).ok()),
+        diagnosis: row.diagnosis_json.as_deref().and_then(|d| serde_json::from_str(d).ok()),
         result_location: row.result_dir.clone(),
         result_size_bytes: row.result_bytes.map(|b| b.max(0) as u64),
         links: JobLinks::for_job(&row.id),

@@ -123,13 +123,8 @@ impl RunObserver for JobObserver {
         if self.channel.frame.receiver_count() == 0 {
             return;
         }
-        let view = FrameView {
-            time_s: f.time_s,
-            step: f.step,
-            positions: &f.positions,
-            kinds: &f.kinds,
-            fields: &f.fields,
-        };
+        let view =
+            FrameView { time_s: f.time_s, step: f.step, positions: &f.positions, kinds: &f.kinds, fields: &f.fields };
         if let Ok(bytes) = encode_frame(view) {
             self.channel.frame.send_replace(Some(Bytes::from(bytes)));
         }
@@ -143,11 +138,7 @@ impl RunObserver for JobObserver {
 }
 
 fn append_log(dir: &Path, line: &str) {
-    if let Ok(mut f) = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join("log.txt"))
-    {
+    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(dir.join("log.txt")) {
         let _ = writeln!(f, "[{}] {line}", crate::time::rfc3339(now_ms()));
     }
 }
@@ -203,52 +194,29 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
         .await
         .unwrap_or_else(|e| Err(std::io::Error::other(e)));
     if let Err(e) = prepared {
-        finish(
-            state,
-            &id,
-            &token,
-            failure(format!("cannot prepare result directory: {e}")),
-        )
-        .await;
+        finish(state, &id, &token, failure(format!("cannot prepare result directory: {e}"))).await;
         return;
     }
     let dir_text = out_dir.display().to_string();
-    if !matches!(
-        state.store.set_result_dir(&id, &token, &dir_text).await,
-        Ok(true)
-    ) {
+    if !matches!(state.store.set_result_dir(&id, &token, &dir_text).await, Ok(true)) {
         tracing::warn!(job = %id, "lease lost before start");
         return;
     }
     append_log(
         &out_dir,
-        &format!(
-            "attempt {} started by worker {}",
-            job.attempts,
-            job.worker.as_deref().unwrap_or("?")
-        ),
+        &format!("attempt {} started by worker {}", job.attempts, job.worker.as_deref().unwrap_or("?")),
     );
 
     let scene: Scene = match serde_json::from_str(&job.scene_json) {
         Ok(scene) => scene,
         Err(e) => {
-            finish(
-                state,
-                &id,
-                &token,
-                failure(format!("stored scene unreadable: {e}")),
-            )
-            .await;
+            finish(state, &id, &token, failure(format!("stored scene unreadable: {e}"))).await;
             return;
         }
     };
 
     let cancel = CancelFlag::default();
-    state
-        .running
-        .lock()
-        .expect("running lock")
-        .insert(id.clone(), cancel.clone());
+    state.running.lock().expect("running lock").insert(id.clone(), cancel.clone());
     if state.is_shutting_down() {
         cancel.cancel();
     }
@@ -268,21 +236,11 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
         frame_interval: Some(Duration::from_millis(state.config.frame_interval_ms)),
         write_snapshots: true,
     };
-    let log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(out_dir.join("log.txt"))
-        .ok();
-    let mut observer = JobObserver {
-        channel: channel.clone(),
-        log,
-    };
+    let log = std::fs::OpenOptions::new().create(true).append(true).open(out_dir.join("log.txt")).ok();
+    let mut observer = JobObserver { channel: channel.clone(), log };
     let run_dir = out_dir.clone();
     let run_cancel = cancel.clone();
-    let result = tokio::task::spawn_blocking(move || {
-        run(&scene, &run_dir, &options, &run_cancel, &mut observer)
-    })
-    .await;
+    let result = tokio::task::spawn_blocking(move || run(&scene, &run_dir, &options, &run_cancel, &mut observer)).await;
     heartbeat.abort();
     state.running.lock().expect("running lock").remove(&id);
 
@@ -298,10 +256,7 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
                 state.store.get(&id).await,
                 Ok(Some(row)) if row.job_state() == JobState::Cancelling
             );
-            if manifest.status == RunStatus::Cancelled
-                && state.is_shutting_down()
-                && !user_cancelled
-            {
+            if manifest.status == RunStatus::Cancelled && state.is_shutting_down() && !user_cancelled {
                 append_log(&out_dir, "service shutting down; job re-queued");
                 match state.store.requeue(&id, &token).await {
                     Ok(true) => state.hub.notify_state(&id, JobState::Queued),
@@ -318,10 +273,7 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
             Outcome {
                 state: job_state,
                 error: (job_state != JobState::Succeeded).then(|| manifest.message.clone()),
-                diagnosis_json: manifest
-                    .diagnosis
-                    .as_ref()
-                    .and_then(|d| serde_json::to_string(d).ok()),
+                diagnosis_json: manifest.diagnosis.as_ref().and_then(|d| serde_json::to_string(d).ok()),
                 result_bytes: None,
                 progress: last.unwrap_or_default(),
             }
@@ -335,22 +287,14 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
             "attempt {} finished: {}{}",
             job.attempts,
             outcome.state,
-            outcome
-                .error
-                .as_deref()
-                .map(|e| format!(" ({e})"))
-                .unwrap_or_default()
+            outcome.error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default()
         ),
     );
     finish(state, &id, &token, outcome).await;
 }
 
 fn progress_of(p: StreamProgress) -> JobProgress {
-    JobProgress {
-        time_s: p.time_s,
-        step: p.step,
-        fraction: p.fraction,
-    }
+    JobProgress { time_s: p.time_s, step: p.step, fraction: p.fraction }
 }
 
 fn failure(message: String) -> Outcome {
@@ -365,11 +309,7 @@ fn failure(message: String) -> Outcome {
 
 async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
     let dir = job_dir(state, id);
-    outcome.result_bytes = Some(
-        tokio::task::spawn_blocking(move || dir_size(&dir))
-            .await
-            .unwrap_or(0) as i64,
-    );
+    outcome.result_bytes = Some(tokio::task::spawn_blocking(move || dir_size(&dir)).await.unwrap_or(0) as i64);
     match state.store.finish(id, token, now_ms(), &outcome).await {
         Ok(true) => {
             tracing::info!(job = %id, state = %outcome.state, "finished");
@@ -395,11 +335,7 @@ async fn heartbeat_loop(
         tokio::time::sleep(interval).await;
         let progress = channel.progress.borrow().clone().map(progress_of);
         let lease_end = now_ms() + state.config.lease_ms as i64;
-        match state
-            .store
-            .heartbeat(&id, &token, lease_end, progress)
-            .await
-        {
+        match state.store.heartbeat(&id, &token, lease_end, progress).await {
             Ok(Some(JobState::Cancelling)) => cancel.cancel(),
             Ok(Some(_)) => {}
             Ok(None) => {

@@ -56,18 +56,10 @@ async fn submit(
     };
     state.store.insert(&job).await?;
     state.wake.notify_one();
-    let row = state
-        .store
-        .get(&job.id)
-        .await?
-        .ok_or_else(|| ApiError::internal("inserted job vanished"))?;
+    let row = state.store.get(&job.id).await?.ok_or_else(|| ApiError::internal("inserted job vanished"))?;
     let view = job_view(&row);
     let location = view.links.self_.clone();
-    Ok((
-        StatusCode::CREATED,
-        [(header::LOCATION, location)],
-        Json(view),
-    ))
+    Ok((StatusCode::CREATED, [(header::LOCATION, location)], Json(view)))
 }
 
 #[derive(Debug, Deserialize)]
@@ -77,20 +69,14 @@ struct ListQuery {
     offset: Option<u64>,
 }
 
-async fn list(
-    State(state): State<AppState>,
-    Query(query): Query<ListQuery>,
-) -> Result<Json<JobList>, ApiError> {
+async fn list(State(state): State<AppState>, Query(query): Query<ListQuery>) -> Result<Json<JobList>, ApiError> {
     let filter = match query.state.as_deref() {
         None | Some("") => None,
         Some(s) => Some(s.parse::<JobState>().map_err(ApiError::bad_request)?),
     };
     let limit = query.limit.unwrap_or(50).clamp(1, 500);
     let offset = query.offset.unwrap_or(0);
-    let (rows, total) = state
-        .store
-        .list(filter, i64::from(limit), offset.min(i64::MAX as u64) as i64)
-        .await?;
+    let (rows, total) = state.store.list(filter, i64::from(limit), offset.min(i64::MAX as u64) as i64).await?;
     let total = total.max(0) as u64;
     let next = offset + rows.len() as u64;
     Ok(Json(JobList {
@@ -102,27 +88,13 @@ async fn list(
     }))
 }
 
-async fn show(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<Json<JobView>, ApiError> {
-    let row = state
-        .store
-        .get(&id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("job"))?;
+async fn show(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<JobView>, ApiError> {
+    let row = state.store.get(&id).await?.ok_or_else(|| ApiError::not_found("job"))?;
     Ok(Json(job_view(&row)))
 }
 
-async fn cancel(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<Json<JobView>, ApiError> {
-    let row = state
-        .store
-        .request_cancel(&id, now_ms())
-        .await?
-        .ok_or_else(|| ApiError::not_found("job"))?;
+async fn cancel(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<JobView>, ApiError> {
+    let row = state.store.request_cancel(&id, now_ms()).await?.ok_or_else(|| ApiError::not_found("job"))?;
     match row.job_state() {
         JobState::Cancelling => {
             state.cancel_local(&id);
@@ -134,15 +106,8 @@ async fn cancel(
     Ok(Json(job_view(&row)))
 }
 
-async fn delete(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<StatusCode, ApiError> {
-    let row = state
-        .store
-        .get(&id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("job"))?;
+async fn delete(State(state): State<AppState>, Path(id): Path<String>) -> Result<StatusCode, ApiError> {
+    let row = state.store.get(&id).await?.ok_or_else(|| ApiError::not_found("job"))?;
     if !row.job_state().is_terminal() {
         return Err(ApiError::conflict(format!(
             "job is {}; cancel it and wait until it has finished before deleting",

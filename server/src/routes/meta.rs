@@ -8,9 +8,7 @@ use axum::{Json, Router};
 use serde_json::{Value, json};
 
 pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/health", get(health))
-        .route("/openapi.json", get(openapi))
+    Router::new().route("/health", get(health)).route("/openapi.json", get(openapi))
 }
 
 async fn health(State(state): State<AppState>) -> Result<Json<Value>, ApiError> {

@@ -21,15 +21,8 @@ pub fn router() -> Router<AppState> {
 }
 
 /// The job's result directory, 404 when the job or its directory does not exist.
-async fn existing_dir(
-    state: &AppState,
-    id: &str,
-) -> Result<(PathBuf, crate::store::JobRow), ApiError> {
-    let row = state
-        .store
-        .get(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found("job"))?;
+async fn existing_dir(state: &AppState, id: &str) -> Result<(PathBuf, crate::store::JobRow), ApiError> {
+    let row = state.store.get(id).await?.ok_or_else(|| ApiError::not_found("job"))?;
     let dir = job_dir(state, id);
     if !dir.is_dir() {
         return Err(ApiError::not_found("results of this job"));
@@ -47,24 +40,15 @@ fn collect_files(root: &FsPath, dir: &FsPath, out: &mut Vec<FileEntry>) {
             Ok(t) if t.is_dir() => collect_files(root, &path, out),
             Ok(t) if t.is_file() => {
                 let rel = path.strip_prefix(root).unwrap_or(&path);
-                let rel: Vec<String> = rel
-                    .components()
-                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
-                    .collect();
-                out.push(FileEntry {
-                    path: rel.join("/"),
-                    size_bytes: entry.metadata().map_or(0, |m| m.len()),
-                });
+                let rel: Vec<String> = rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect();
+                out.push(FileEntry { path: rel.join("/"), size_bytes: entry.metadata().map_or(0, |m| m.len()) });
             }
             _ => {}
         }
     }
 }
 
-async fn listing(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<Json<ResultsView>, ApiError> {
+async fn listing(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<ResultsView>, ApiError> {
     let (dir, row) = existing_dir(&state, &id).await?;
     let manifest = match tokio::fs::read(dir.join("manifest.json")).await {
         Ok(bytes) => serde_json::from_slice(&bytes).ok(),
@@ -94,19 +78,12 @@ async fn listing(
 fn resolve_inside(root: &FsPath, requested: &str) -> Result<PathBuf, ApiError> {
     let refused = || ApiError::bad_request("file path must stay inside the job's result directory");
     let rel = FsPath::new(requested);
-    if requested.is_empty()
-        || requested.contains('\\')
-        || !rel.components().all(|c| matches!(c, Component::Normal(_)))
+    if requested.is_empty() || requested.contains('\\') || !rel.components().all(|c| matches!(c, Component::Normal(_)))
     {
         return Err(refused());
     }
-    let root = root
-        .canonicalize()
-        .map_err(|_| ApiError::not_found("results"))?;
-    let full = root
-        .join(rel)
-        .canonicalize()
-        .map_err(|_| ApiError::not_found("file"))?;
+    let root = root.canonicalize().map_err(|_| ApiError::not_found("results"))?;
+    let full = root.join(rel).canonicalize().map_err(|_| ApiError::not_found("file"))?;
     if !full.starts_with(&root) {
         return Err(refused());
     }
@@ -126,10 +103,7 @@ fn content_type(path: &FsPath) -> &'static str {
     }
 }
 
-async fn file(
-    State(state): State<AppState>,
-    Path((id, path)): Path<(String, String)>,
-) -> Result<Response, ApiError> {
+async fn file(State(state): State<AppState>, Path((id, path)): Path<(String, String)>) -> Result<Response, ApiError> {
     let (dir, _) = existing_dir(&state, &id).await?;
     let full = resolve_inside(&dir, &path)?;
     let bytes = tokio::fs::read(&full).await?;
@@ -168,18 +142,12 @@ impl std::io::Write for ChannelWriter {
     }
 }
 
-async fn archive(
-    State(state): State<AppState>,
-    Path(id): Path<String>,
-) -> Result<Response, ApiError> {
+async fn archive(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
     let (dir, _) = existing_dir(&state, &id).await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(4);
     let prefix = id.clone();
     tokio::task::spawn_blocking(move || {
-        let writer = ChannelWriter {
-            tx,
-            buffer: Vec::with_capacity(ChannelWriter::CHUNK),
-        };
+        let writer = ChannelWriter { tx, buffer: Vec::with_capacity(ChannelWriter::CHUNK) };
         let mut builder = tar::Builder::new(writer);
         builder.follow_symlinks(false);
         let written = builder
@@ -191,17 +159,12 @@ async fn archive(
         }
     });
     let stream = futures_util::stream::unfold(rx, |mut rx| async move {
-        rx.recv()
-            .await
-            .map(|chunk| (Ok::<_, std::io::Error>(chunk), rx))
+        rx.recv().await.map(|chunk| (Ok::<_, std::io::Error>(chunk), rx))
     });
     Ok((
         [
             (header::CONTENT_TYPE, "application/x-tar".to_string()),
-            (
-                header::CONTENT_DISPOSITION,
-                format!("attachment; filename=\"{id}.tar\""),
-            ),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"{id}.tar\"")),
         ],
         Body::from_stream(stream),
     )

@@ -20,18 +20,11 @@ pub const OVERRIDE_HEADER: &str = "x-grainflow-override";
 /// Reads a scene from a body: TOML by default or for `*/toml` (and curl's default form
 /// type), JSON for `*/json`.
 /// Invalid scenes give 422 with every error in `details`; oversized bodies 413.
-pub fn parse_scene(
-    headers: &HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<LoadedScene, ApiError> {
+pub fn parse_scene(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<LoadedScene, ApiError> {
     let body = body.map_err(|rejection| {
         let status = rejection.status();
         if status == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(
-                status,
-                "payload_too_large",
-                "request body exceeds the size limit",
-            )
+            ApiError::new(status, "payload_too_large", "request body exceeds the size limit")
         } else {
             ApiError::new(status, "bad_request", rejection.body_text())
         }
@@ -56,37 +49,29 @@ pub fn parse_scene(
             format!("scene must be application/toml or application/json, not `{content_type}`"),
         ));
     };
-    let text =
-        std::str::from_utf8(&body).map_err(|_| ApiError::bad_request("scene body is not UTF-8"))?;
-    let overrides: Vec<String> = headers
-        .get_all(OVERRIDE_HEADER)
-        .iter()
-        .filter_map(|v| v.to_str().ok())
-        .map(str::to_string)
-        .collect();
+    let text = std::str::from_utf8(&body).map_err(|_| ApiError::bad_request("scene body is not UTF-8"))?;
+    let overrides: Vec<String> =
+        headers.get_all(OVERRIDE_HEADER).iter().filter_map(|v| v.to_str().ok()).map(str::to_string).collect();
     load_scene_str(text, format, "request body", &overrides).map_err(|errors| {
         let count = errors.0.len();
-        ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "invalid_scene",
-            format!("the scene has {count} error(s)"),
-        )
-        .with_details(serde_json::to_value(&errors.0).unwrap_or_default())
+        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_scene", format!("the scene has {count} error(s)"))
+            .with_details(serde_json::to_value(&errors.0).unwrap_or_default())
     })
 }
 
-async fn validate(
-    headers: HeaderMap,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Json<ValidateResponse>, ApiError> {
+async fn validate(headers: HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Json<ValidateResponse>, ApiError> {
     let loaded = parse_scene(&headers, body)?;
     let scene = loaded.scene;
+    // Without a calibrated throughput the estimate carries counts and steps, no wall time.
+    let for_estimate = scene.clone();
+    let estimate = tokio::task::spawn_blocking(move || grainflow_solver::estimate::estimate(&for_estimate, None))
+        .await
+        .map_err(ApiError::internal)?;
     Ok(Json(ValidateResponse {
         valid: true,
         scene_name: scene.name.clone(),
         scene_sha256: scene.sha256(),
         canonical_scene: serde_json::to_value(&scene).map_err(ApiError::internal)?,
-        // Hook: the solver exposes no cost estimate yet.
-        estimate: None,
+        estimate: Some(serde_json::to_value(&estimate).map_err(ApiError::internal)?),
     }))
 }

@@ -91,9 +91,7 @@ async fn watch_job(
         let job = job_view(&row);
         last = Some(job.state);
         let terminal = job.state.is_terminal();
-        socket
-            .send(text(&StreamMessage::State { job: job.clone() }))
-            .await?;
+        socket.send(text(&StreamMessage::State { job: job.clone() })).await?;
         if terminal {
             socket.send(text(&StreamMessage::Final { job })).await?;
             close(&mut socket).await;

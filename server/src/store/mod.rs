@@ -169,12 +169,8 @@ impl Store {
         lease_expires_ms: i64,
     ) -> Result<Option<JobRow>, sqlx::Error> {
         match self {
-            Store::Sqlite(pool) => {
-                sqlite::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await
-            }
-            Store::Postgres(pool) => {
-                postgres::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await
-            }
+            Store::Sqlite(pool) => sqlite::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await,
+            Store::Postgres(pool) => postgres::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await,
         }
     }
 
@@ -206,12 +202,7 @@ impl Store {
     }
 
     /// Records the result directory of the attempt holding `lease_token`.
-    pub async fn set_result_dir(
-        &self,
-        id: &str,
-        lease_token: &str,
-        dir: &str,
-    ) -> Result<bool, sqlx::Error> {
+    pub async fn set_result_dir(&self, id: &str, lease_token: &str, dir: &str) -> Result<bool, sqlx::Error> {
         const SQL: &str = "UPDATE jobs SET result_dir = $3 WHERE id = $1 AND lease_token = $2";
         on_pool!(self, pool => sqlx::query(SQL)
             .bind(id)
@@ -265,15 +256,10 @@ impl Store {
 
     /// Asks a job to stop: a queued job is cancelled at once, a running one becomes
     /// `cancelling`. Returns the row afterwards.
-    pub async fn request_cancel(
-        &self,
-        id: &str,
-        now_ms: i64,
-    ) -> Result<Option<JobRow>, sqlx::Error> {
+    pub async fn request_cancel(&self, id: &str, now_ms: i64) -> Result<Option<JobRow>, sqlx::Error> {
         const QUEUED: &str = "UPDATE jobs SET state = 'cancelled', finished_at_ms = $2, \
              error = 'cancelled before it started' WHERE id = $1 AND state = 'queued'";
-        const RUNNING: &str =
-            "UPDATE jobs SET state = 'cancelling' WHERE id = $1 AND state = 'running'";
+        const RUNNING: &str = "UPDATE jobs SET state = 'cancelling' WHERE id = $1 AND state = 'running'";
         on_pool!(self, pool => {
             sqlx::query(QUEUED).bind(id).bind(now_ms).execute(pool).await?;
             sqlx::query(RUNNING).bind(id).execute(pool).await?;
@@ -283,8 +269,7 @@ impl Store {
 
     /// Deletes a finished job; false when it is missing or not finished.
     pub async fn delete_finished(&self, id: &str) -> Result<bool, sqlx::Error> {
-        const SQL: &str =
-            "DELETE FROM jobs WHERE id = $1 AND state IN ('succeeded', 'failed', 'cancelled')";
+        const SQL: &str = "DELETE FROM jobs WHERE id = $1 AND state IN ('succeeded', 'failed', 'cancelled')";
         on_pool!(self, pool => sqlx::query(SQL)
             .bind(id)
             .execute(pool)

@@ -58,8 +58,7 @@ pub struct TestDb {
 }
 
 fn pg_admin_url() -> String {
-    std::env::var("GRAINFLOW_TEST_PG_URL")
-        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/test".to_string())
+    std::env::var("GRAINFLOW_TEST_PG_URL").unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/test".to_string())
 }
 
 impl TestDb {
@@ -70,36 +69,26 @@ impl TestDb {
         match backend {
             Backend::Sqlite => {
                 let url = format!("sqlite://{}", data.path().join("grainflow.db").display());
-                Some(TestDb {
-                    data,
-                    url,
-                    pg_admin: None,
-                })
+                Some(TestDb { data, url, pg_admin: None })
             }
             Backend::Postgres => {
                 use sqlx::Connection;
                 let admin = pg_admin_url();
-                let mut conn = match tokio::time::timeout(
-                    Duration::from_secs(5),
-                    sqlx::PgConnection::connect(&admin),
-                )
-                .await
-                {
-                    Ok(Ok(conn)) => conn,
-                    failure => {
-                        let why = match failure {
-                            Ok(Err(e)) => e.to_string(),
-                            _ => "timed out".to_string(),
-                        };
-                        if std::env::var_os("CI").is_some() {
-                            panic!("PostgreSQL not reachable at {admin} under CI: {why}");
+                let mut conn =
+                    match tokio::time::timeout(Duration::from_secs(5), sqlx::PgConnection::connect(&admin)).await {
+                        Ok(Ok(conn)) => conn,
+                        failure => {
+                            let why = match failure {
+                                Ok(Err(e)) => e.to_string(),
+                                _ => "timed out".to_string(),
+                            };
+                            if std::env::var_os("CI").is_some() {
+                                panic!("PostgreSQL not reachable at {admin} under CI: {why}");
+                            }
+                            eprintln!("\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n");
+                            return None;
                         }
-                        eprintln!(
-                            "\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n"
-                        );
-                        return None;
-                    }
-                };
+                    };
                 let name = format!("grainflow_test_{}", uuid::Uuid::new_v4().simple());
                 sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
                     .execute(&mut conn)
@@ -108,11 +97,7 @@ impl TestDb {
                 let _ = conn.close().await;
                 let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
                 let url = format!("{base}/{name}");
-                Some(TestDb {
-                    data,
-                    url,
-                    pg_admin: Some((admin, name)),
-                })
+                Some(TestDb { data, url, pg_admin: Some((admin, name)) })
             }
         }
     }
@@ -132,18 +117,14 @@ impl Drop for TestDb {
         if let Some((admin, name)) = self.pg_admin.take() {
             // Drop runs outside any runtime guarantee: use a thread with its own runtime.
             let _ = std::thread::spawn(move || {
-                let rt = tokio::runtime::Builder::new_current_thread()
-                    .enable_all()
-                    .build()
-                    .unwrap();
+                let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
                 rt.block_on(async move {
                     use sqlx::Connection;
                     if let Ok(mut conn) = sqlx::PgConnection::connect(&admin).await {
-                        let _ = sqlx::query(sqlx::AssertSqlSafe(format!(
-                            "DROP DATABASE IF EXISTS {name} WITH (FORCE)"
-                        )))
-                        .execute(&mut conn)
-                        .await;
+                        let _ =
+                            sqlx::query(sqlx::AssertSqlSafe(format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)")))
+                                .execute(&mut conn)
+                                .await;
                     }
                 });
             })
@@ -162,15 +143,9 @@ pub struct TestServer {
 impl TestServer {
     pub async fn start(config: Config) -> TestServer {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-        let service = grainflow_server::start(config, listener)
-            .await
-            .expect("start service");
+        let service = grainflow_server::start(config, listener).await.expect("start service");
         let base = format!("http://{}", service.addr);
-        TestServer {
-            service: Some(service),
-            base,
-            client: reqwest::Client::new(),
-        }
+        TestServer { service: Some(service), base, client: reqwest::Client::new() }
     }
 
     pub fn url(&self, path: &str) -> String {
@@ -178,10 +153,7 @@ impl TestServer {
     }
 
     pub fn ws_url(&self, id: &str) -> String {
-        format!(
-            "{}/api/v1/jobs/{id}/stream",
-            self.base.replace("http://", "ws://")
-        )
+        format!("{}/api/v1/jobs/{id}/stream", self.base.replace("http://", "ws://"))
     }
 
     pub async fn stop(mut self) {
@@ -190,12 +162,7 @@ impl TestServer {
         }
     }
 
-    pub async fn submit_raw(
-        &self,
-        body: String,
-        content_type: &str,
-        overrides: &[String],
-    ) -> reqwest::Response {
+    pub async fn submit_raw(&self, body: String, content_type: &str, overrides: &[String]) -> reqwest::Response {
         let mut request = self
             .client
             .post(self.url("/jobs"))
@@ -210,41 +177,26 @@ impl TestServer {
 
     /// Submits the test scene running `end_s` simulated seconds.
     pub async fn submit(&self, end_s: f64) -> JobView {
-        let response = self
-            .submit_raw(scene_text(), "application/toml", &overrides(end_s))
-            .await;
+        let response = self.submit_raw(scene_text(), "application/toml", &overrides(end_s)).await;
         assert_eq!(response.status(), 201, "{}", response.text().await.unwrap());
         response.json().await.unwrap()
     }
 
     pub async fn job(&self, id: &str) -> JobView {
-        let response = self
-            .client
-            .get(self.url(&format!("/jobs/{id}")))
-            .send()
-            .await
-            .unwrap();
+        let response = self.client.get(self.url(&format!("/jobs/{id}"))).send().await.unwrap();
         assert_eq!(response.status(), 200);
         response.json().await.unwrap()
     }
 
     /// Polls a job until `done` holds, panicking after `timeout`.
-    pub async fn wait_for(
-        &self,
-        id: &str,
-        timeout: Duration,
-        done: impl Fn(&JobView) -> bool,
-    ) -> JobView {
+    pub async fn wait_for(&self, id: &str, timeout: Duration, done: impl Fn(&JobView) -> bool) -> JobView {
         let start = Instant::now();
         loop {
             let job = self.job(id).await;
             if done(&job) {
                 return job;
             }
-            assert!(
-                start.elapsed() < timeout,
-                "timed out waiting; job is {job:?}"
-            );
+            assert!(start.elapsed() < timeout, "timed out waiting; job is {job:?}");
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     }
@@ -272,18 +224,13 @@ pub struct Watched {
 
 /// Watches a job's stream to its end (or `timeout`), decoding every binary frame.
 pub async fn watch(url: String, timeout: Duration) -> Watched {
-    let (mut socket, _) = tokio_tungstenite::connect_async(url.as_str())
-        .await
-        .expect("websocket");
+    let (mut socket, _) = tokio_tungstenite::connect_async(url.as_str()).await.expect("websocket");
     let mut seen = Watched::default();
     let deadline = tokio::time::Instant::now() + timeout;
     while let Ok(Some(message)) = tokio::time::timeout_at(deadline, socket.next()).await {
         let message = match message {
             Ok(m) => m,
-            Err(e) => panic!(
-                "websocket error {e} after {:?} ({} frames)",
-                seen.messages, seen.frames
-            ),
+            Err(e) => panic!("websocket error {e} after {:?} ({} frames)", seen.messages, seen.frames),
         };
         match message {
             Message::Text(text) => {

@@ -36,9 +36,7 @@ async fn twenty_jobs_ten_watchers(backend: Backend) {
         assert_eq!(last.state, JobState::Succeeded);
     }
     for job in &jobs {
-        let done = server
-            .wait_terminal(&job.id, Duration::from_secs(180))
-            .await;
+        let done = server.wait_terminal(&job.id, Duration::from_secs(180)).await;
         assert_eq!(done.state, JobState::Succeeded);
         assert_eq!(done.attempts, 1);
     }

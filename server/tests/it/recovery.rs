@@ -20,9 +20,7 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
     };
     // A "worker" claims the job and then dies: it never heartbeats.
     let store = Store::connect(&db.url).await.unwrap();
-    let scene = load_scene_str(&scene_text(), SceneFormat::Toml, "test", &overrides(0.02))
-        .unwrap()
-        .scene;
+    let scene = load_scene_str(&scene_text(), SceneFormat::Toml, "test", &overrides(0.02)).unwrap().scene;
     let id = uuid::Uuid::new_v4().to_string();
     store
         .insert(&NewJob {
@@ -37,37 +35,19 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
         .await
         .unwrap();
     let now = now_ms();
-    let dead = store
-        .claim("dead-worker", "dead-token", now, now + 600)
-        .await
-        .unwrap();
+    let dead = store.claim("dead-worker", "dead-token", now, now + 600).await.unwrap();
     assert_eq!(dead.unwrap().id, id);
-    assert!(
-        store
-            .claim("other", "t2", now, now + 600)
-            .await
-            .unwrap()
-            .is_none()
-    );
+    assert!(store.claim("other", "t2", now, now + 600).await.unwrap().is_none());
 
     let mut config = db.config();
     config.lease_ms = 1_000;
     let server = TestServer::start(config).await;
     let done = server.wait_terminal(&id, Duration::from_secs(60)).await;
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
-    assert_eq!(
-        done.attempts, 2,
-        "claimed once by the dead worker, once by the live one"
-    );
+    assert_eq!(done.attempts, 2, "claimed once by the dead worker, once by the live one");
 
     // The dead attempt wakes up: its heartbeat and its outcome are refused.
-    assert_eq!(
-        store
-            .heartbeat(&id, "dead-token", now_ms() + 1000, None)
-            .await
-            .unwrap(),
-        None
-    );
+    assert_eq!(store.heartbeat(&id, "dead-token", now_ms() + 1000, None).await.unwrap(), None);
     let late = Outcome {
         state: JobState::Failed,
         error: Some("late".into()),
@@ -75,18 +55,12 @@ async fn stopped_heartbeat_is_requeued_once(backend: Backend) {
         result_bytes: None,
         progress: JobProgress::default(),
     };
-    assert!(
-        !store
-            .finish(&id, "dead-token", now_ms(), &late)
-            .await
-            .unwrap()
-    );
+    assert!(!store.finish(&id, "dead-token", now_ms(), &late).await.unwrap());
     let after = server.job(&id).await;
     assert_eq!(after.state, JobState::Succeeded);
     assert_eq!(after.attempts, 2);
     assert!(after.error.is_none());
-    let log =
-        std::fs::read_to_string(db.data.path().join("jobs").join(&id).join("log.txt")).unwrap();
+    let log = std::fs::read_to_string(db.data.path().join("jobs").join(&id).join("log.txt")).unwrap();
     assert_eq!(log.matches("finished: succeeded").count(), 1, "{log}");
     store.close().await;
     server.stop().await;
@@ -99,9 +73,7 @@ async fn restart_keeps_queue_and_results(backend: Backend) {
     };
     let first = TestServer::start(db.config()).await;
     let finished = first.submit(0.02).await;
-    first
-        .wait_terminal(&finished.id, Duration::from_secs(60))
-        .await;
+    first.wait_terminal(&finished.id, Duration::from_secs(60)).await;
     first.stop().await;
 
     // Jobs queued while no worker runs...
@@ -124,23 +96,12 @@ async fn restart_keeps_queue_and_results(backend: Backend) {
     }
     let manifest = third
         .client
-        .get(third.url(&format!(
-            "/jobs/{}/results/files/manifest.json",
-            finished.id
-        )))
+        .get(third.url(&format!("/jobs/{}/results/files/manifest.json", finished.id)))
         .send()
         .await
         .unwrap();
     assert_eq!(manifest.status(), 200);
-    let list: JobList = third
-        .client
-        .get(third.url("/jobs?limit=2"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list: JobList = third.client.get(third.url("/jobs?limit=2")).send().await.unwrap().json().await.unwrap();
     assert_eq!(list.total, 3);
     assert_eq!(list.jobs.len(), 2);
     assert_eq!(list.next_offset, Some(2));
@@ -173,20 +134,14 @@ impl ServerProcess {
         let stdout = child.stdout.take().unwrap();
         let mut lines = BufReader::new(stdout).lines();
         let addr = loop {
-            let line = lines
-                .next()
-                .expect("server exited before listening")
-                .unwrap();
+            let line = lines.next().expect("server exited before listening").unwrap();
             if let Some(rest) = line.split("addr=").nth(1) {
                 break rest.split_whitespace().next().unwrap().to_string();
             }
         };
         // Keep draining the log so the child never blocks on a full pipe.
         std::thread::spawn(move || for _ in lines {});
-        ServerProcess {
-            child,
-            base: format!("http://{addr}/api/v1"),
-        }
+        ServerProcess { child, base: format!("http://{addr}/api/v1") }
     }
 }
 
@@ -198,14 +153,7 @@ impl Drop for ServerProcess {
 }
 
 async fn job_of(client: &reqwest::Client, base: &str, id: &str) -> JobView {
-    client
-        .get(format!("{base}/jobs/{id}"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap()
+    client.get(format!("{base}/jobs/{id}")).send().await.unwrap().json().await.unwrap()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -213,11 +161,16 @@ async fn sigkilled_server_job_completes_once_after_restart() {
     let data = TempDir::new();
     let client = reqwest::Client::new();
     let mut first = ServerProcess::start(&data);
-    let mut request = client
-        .post(format!("{}/jobs", first.base))
-        .header("content-type", "application/toml")
-        .body(scene_text());
-    for o in overrides(0.1) {
+    let mut request =
+        client.post(format!("{}/jobs", first.base)).header("content-type", "application/toml").body(scene_text());
+    // About a second of solver wall time in either profile (and short of the coarse
+    // lattice's guard trip at t = 0.15 s), so the kill lands mid-run.
+    let settings = if cfg!(debug_assertions) {
+        overrides(0.12)
+    } else {
+        vec!["time.end_s=0.06".to_string(), "output.snapshot_interval_s=0.01".to_string()]
+    };
+    for o in settings {
         request = request.header("x-grainflow-override", o);
     }
     let response = request.send().await.unwrap();
@@ -230,13 +183,9 @@ async fn sigkilled_server_job_completes_once_after_restart() {
         if now.state == JobState::Running {
             break;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "never ran: {now:?}"
-        );
+        assert!(start.elapsed() < Duration::from_secs(30), "never ran: {now:?}");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    tokio::time::sleep(Duration::from_millis(300)).await;
     first.child.kill().unwrap(); // SIGKILL
     first.child.wait().unwrap();
 
@@ -247,19 +196,13 @@ async fn sigkilled_server_job_completes_once_after_restart() {
         if now.state.is_terminal() {
             break now;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(90),
-            "never finished: {now:?}"
-        );
+        assert!(start.elapsed() < Duration::from_secs(90), "never finished: {now:?}");
         tokio::time::sleep(Duration::from_millis(100)).await;
     };
     assert_eq!(done.state, JobState::Succeeded, "{done:?}");
     assert_eq!(done.attempts, 2, "{done:?}");
     let log = client
-        .get(format!(
-            "{}/jobs/{}/results/files/log.txt",
-            second.base, job.id
-        ))
+        .get(format!("{}/jobs/{}/results/files/log.txt", second.base, job.id))
         .send()
         .await
         .unwrap()

@@ -25,10 +25,7 @@ async fn submit_stream_download(backend: Backend) {
     );
     let final_job = seen.final_job.expect("stream ends with the final state");
     assert_eq!(final_job.state, JobState::Succeeded, "{final_job:?}");
-    assert!(matches!(
-        seen.messages.last(),
-        Some(StreamMessage::Final { .. })
-    ));
+    assert!(matches!(seen.messages.last(), Some(StreamMessage::Final { .. })));
     assert!(seen.frames > 0, "at least one snapshot frame streamed");
 
     let job = server.job(&job.id).await;
@@ -38,77 +35,36 @@ async fn submit_stream_download(backend: Backend) {
     assert!(job.finished_at.is_some() && job.started_at.is_some());
     assert!((job.progress.fraction - 1.0).abs() < 1e-9);
 
-    let results: ResultsView = server
-        .client
-        .get(server.url(&format!("/jobs/{}/results", job.id)))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let results: ResultsView =
+        server.client.get(server.url(&format!("/jobs/{}/results", job.id))).send().await.unwrap().json().await.unwrap();
     assert_eq!(results.manifest.as_ref().unwrap()["status"], "succeeded");
     let paths: Vec<&str> = results.files.iter().map(|f| f.path.as_str()).collect();
     for expected in ["manifest.json", "log.txt", "snapshots.pvd"] {
         assert!(paths.contains(&expected), "{expected} in {paths:?}");
     }
-    assert!(
-        paths
-            .iter()
-            .any(|p| p.starts_with("snapshots/") && p.ends_with(".vtu"))
-    );
+    assert!(paths.iter().any(|p| p.starts_with("snapshots/") && p.ends_with(".vtu")));
     assert_eq!(results.total_size_bytes, job.result_size_bytes.unwrap());
 
-    let manifest = server
-        .client
-        .get(server.url(&format!("/jobs/{}/results/files/manifest.json", job.id)))
-        .send()
-        .await
-        .unwrap();
+    let manifest =
+        server.client.get(server.url(&format!("/jobs/{}/results/files/manifest.json", job.id))).send().await.unwrap();
     assert_eq!(manifest.status(), 200);
     let manifest: serde_json::Value = manifest.json().await.unwrap();
     assert_eq!(manifest["status"], "succeeded");
 
-    let archive = server
-        .client
-        .get(server.url(&format!("/jobs/{}/results/archive", job.id)))
-        .send()
-        .await
-        .unwrap();
+    let archive = server.client.get(server.url(&format!("/jobs/{}/results/archive", job.id))).send().await.unwrap();
     assert_eq!(archive.status(), 200);
     let bytes = archive.bytes().await.unwrap();
     let mut tar = tar::Archive::new(bytes.as_ref());
-    let names: Vec<String> = tar
-        .entries()
-        .unwrap()
-        .map(|e| e.unwrap().path().unwrap().display().to_string())
-        .collect();
-    assert!(
-        names.contains(&format!("{}/manifest.json", job.id)),
-        "{names:?}"
-    );
+    let names: Vec<String> = tar.entries().unwrap().map(|e| e.unwrap().path().unwrap().display().to_string()).collect();
+    assert!(names.contains(&format!("{}/manifest.json", job.id)), "{names:?}");
     assert!(names.iter().any(|n| n.ends_with(".vtu")));
 
-    let list: JobList = server
-        .client
-        .get(server.url("/jobs?state=succeeded&limit=10"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list: JobList =
+        server.client.get(server.url("/jobs?state=succeeded&limit=10")).send().await.unwrap().json().await.unwrap();
     assert_eq!(list.total, 1);
     assert_eq!(list.jobs[0].id, job.id);
-    let queued: JobList = server
-        .client
-        .get(server.url("/jobs?state=queued"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let queued: JobList =
+        server.client.get(server.url("/jobs?state=queued")).send().await.unwrap().json().await.unwrap();
     assert_eq!(queued.total, 0);
     server.stop().await;
 }
@@ -122,9 +78,11 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
     config.max_body_bytes = 64 * 1024;
     let server = TestServer::start(config).await;
 
-    let broken = scene_text()
-        .replacen("[time]", "[time]\nunknown_key = 1", 1)
-        .replacen("name = \"column_collapse\"", "name = 7", 1);
+    let broken = scene_text().replacen("[time]", "[time]\nunknown_key = 1", 1).replacen(
+        "name = \"column_collapse\"",
+        "name = 7",
+        1,
+    );
     let response = server.submit_raw(broken, "application/toml", &[]).await;
     assert_eq!(response.status(), 422);
     let body: ErrorBody = response.json().await.unwrap();
@@ -133,13 +91,8 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
     assert_eq!(details[0]["path"], "name");
     assert!(details[0]["line"].is_number(), "{details:?}");
 
-    let bad_values = [
-        "time.end_s=-1".to_string(),
-        "numerics.particle_spacing_m=-0.005".to_string(),
-    ];
-    let response = server
-        .submit_raw(scene_text(), "application/toml", &bad_values)
-        .await;
+    let bad_values = ["time.end_s=-1".to_string(), "numerics.particle_spacing_m=-0.005".to_string()];
+    let response = server.submit_raw(scene_text(), "application/toml", &bad_values).await;
     assert_eq!(response.status(), 422);
     let body: ErrorBody = response.json().await.unwrap();
     let details = body.error.details.as_array().expect("details is a list");
@@ -148,9 +101,7 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
         assert!(d["path"].is_string() && d["message"].is_string(), "{d}");
     }
 
-    let response = server
-        .submit_raw("{\"name\": \"x\"}".into(), "application/json", &[])
-        .await;
+    let response = server.submit_raw("{\"name\": \"x\"}".into(), "application/json", &[]).await;
     assert_eq!(response.status(), 422);
     let body: ErrorBody = response.json().await.unwrap();
     assert!(!body.error.details.as_array().unwrap().is_empty());
@@ -164,15 +115,7 @@ async fn invalid_scene_creates_no_job(backend: Backend) {
     let response = server.submit_raw(scene_text(), "image/png", &[]).await;
     assert_eq!(response.status(), 415);
 
-    let list: JobList = server
-        .client
-        .get(server.url("/jobs"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list: JobList = server.client.get(server.url("/jobs")).send().await.unwrap().json().await.unwrap();
     assert_eq!(list.total, 0, "no job row was created");
     assert!(list.jobs.is_empty());
     server.stop().await;
@@ -199,7 +142,9 @@ async fn validate_health_openapi() {
     assert!(valid.valid);
     assert_eq!(valid.scene_name, "column_collapse");
     assert!(valid.canonical_scene["time"]["end_s"].is_number());
-    assert!(valid.estimate.is_none());
+    let estimate = valid.estimate.expect("cost estimate");
+    assert!(estimate["material_particles"].as_u64().unwrap() > 0, "{estimate}");
+    assert!(estimate["steps"].as_u64().unwrap() > 0, "{estimate}");
 
     let response = server
         .client
@@ -211,27 +156,13 @@ async fn validate_health_openapi() {
         .unwrap();
     assert_eq!(response.status(), 422);
 
-    let health: serde_json::Value = server
-        .client
-        .get(server.url("/health"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let health: serde_json::Value =
+        server.client.get(server.url("/health")).send().await.unwrap().json().await.unwrap();
     assert_eq!(health["status"], "ok");
     assert_eq!(health["database"], "sqlite");
 
-    let doc: serde_json::Value = server
-        .client
-        .get(server.url("/openapi.json"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let doc: serde_json::Value =
+        server.client.get(server.url("/openapi.json")).send().await.unwrap().json().await.unwrap();
     assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
     for path in [
         "/jobs",
@@ -248,12 +179,7 @@ async fn validate_health_openapi() {
         assert!(doc["paths"][path].is_object(), "openapi covers {path}");
     }
 
-    let missing = server
-        .client
-        .get(server.url("/jobs/nope"))
-        .send()
-        .await
-        .unwrap();
+    let missing = server.client.get(server.url("/jobs/nope")).send().await.unwrap();
     assert_eq!(missing.status(), 404);
     let body: ErrorBody = missing.json().await.unwrap();
     assert_eq!(body.error.code, "not_found");

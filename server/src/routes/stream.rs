@@ -65,6 +65,7 @@ async fn send_state(
     if *last != Some(current) {
         *last = Some(current);
         if current.is_terminal() {
+            state.hub.finish(id, current);
             socket.send(text(&StreamMessage::Final { job })).await?;
             close(socket).await;
             return Ok(true);
@@ -93,6 +94,7 @@ async fn watch_job(
         let terminal = job.state.is_terminal();
         socket.send(text(&StreamMessage::State { job: job.clone() })).await?;
         if terminal {
+            state.hub.finish(&id, job.state);
             socket.send(text(&StreamMessage::Final { job })).await?;
             close(&mut socket).await;
             return Ok(());

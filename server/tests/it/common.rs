@@ -85,7 +85,12 @@ impl TestDb {
                             if std::env::var_os("CI").is_some() {
                                 panic!("PostgreSQL not reachable at {admin} under CI: {why}");
                             }
-                            eprintln!("\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n");
+                            // Straight to stderr, past the test harness's output capture.
+                            use std::io::Write;
+                            let _ = writeln!(
+                                std::io::stderr(),
+                                "\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n"
+                            );
                             return None;
                         }
                     };

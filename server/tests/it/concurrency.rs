@@ -45,3 +45,22 @@ async fn twenty_jobs_ten_watchers(backend: Backend) {
     }
 }
 on_both_backends!(twenty_jobs_ten_watchers);
+
+/// A watcher that never reads (its socket buffers fill with frames) does not hold back
+/// the solver: the job finishes, and a second, reading watcher sees the final state.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stalled_watcher_does_not_slow_the_solver() {
+    let db = TestDb::new(Backend::Sqlite).await.unwrap();
+    let mut config = db.config();
+    config.frame_interval_ms = 1;
+    let server = TestServer::start(config).await;
+    let job = server.submit(0.05).await;
+    let (stalled, _) = tokio_tungstenite::connect_async(server.ws_url(&job.id).as_str()).await.unwrap();
+    let reading = tokio::spawn(watch(server.ws_url(&job.id), Duration::from_secs(60)));
+    let done = server.wait_terminal(&job.id, Duration::from_secs(60)).await;
+    assert_eq!(done.state, JobState::Succeeded);
+    let seen = reading.await.unwrap();
+    assert_eq!(seen.final_job.unwrap().state, JobState::Succeeded);
+    drop(stalled);
+    server.stop().await;
+}

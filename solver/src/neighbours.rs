@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 /// Particles per parallel work unit; fixed so that results never depend on thread count.
-pub const CHUNK: usize = 1024;
+pub const CHUNK: usize = 256;
 
 /// Geometry of the periodic or bounded space particles live in.
 #[derive(Debug, Clone, Copy)]
@@ -31,8 +31,10 @@ impl Space {
     }
 }
 
-/// Neighbour lists of the particles `0..owners` (material and wall particles) in
-/// compressed-row form: neighbours of `i` are `index[start[i]..start[i + 1]]`.
+/// Neighbour lists of the particles `0..owners` in compressed-row form: neighbours of `i`
+/// are `index[start[i]..start[i + 1]]`. Material particles (`0..material`) list every
+/// neighbour; wall particles (`material..owners`) list only material neighbours, which is
+/// all their stages (no-slip velocity, pressure extrapolation) read.
 #[derive(Debug, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
@@ -51,14 +53,13 @@ impl NeighbourList {
         &self.index[self.start[i]..self.start[i + 1]]
     }
 
-    /// Mean neighbour count per owner particle.
-    pub fn mean_count(&self) -> f64 {
-        let owners = self.start.len().saturating_sub(1);
-        if owners == 0 { 0.0 } else { self.index.len() as f64 / owners as f64 }
+    /// Mean neighbour count of the first `count` particles (the material ones).
+    pub fn mean_count(&self, count: usize) -> f64 {
+        if count == 0 || self.start.len() <= count { 0.0 } else { self.start[count] as f64 / count as f64 }
     }
 
     /// Rebuilds the lists for owners `0..owners` against all `position`s.
-    pub fn build(&mut self, position: &[[f64; 2]], owners: usize, radius_m: f64, space: Space) {
+    pub fn build(&mut self, position: &[[f64; 2]], material: usize, owners: usize, radius_m: f64, space: Space) {
         self.radius_m = radius_m;
         let n = position.len();
         let mut lo = [f64::INFINITY; 2];
@@ -141,7 +142,7 @@ impl NeighbourList {
                         }
                         let cell = (y as usize) * nx + x as usize;
                         for &j in &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize] {
-                            if j as usize == i {
+                            if j as usize == i || (i >= material && j as usize >= material) {
                                 continue;
                             }
                             let d = space.delta(pi, position[j as usize]);

@@ -301,7 +301,7 @@ impl Simulation {
         let owners = self.state.owner_count();
 
         self.timed(T_NEIGHBOURS, |s| {
-            s.neighbours.build(&s.state.position, owners, re + SKIN_SPACINGS * l, s.space);
+            s.neighbours.build(&s.state.position, material, owners, re + SKIN_SPACINGS * l, s.space);
         });
 
         // No-slip velocity of the solids, then the rheology at r^k, u^k, p^k.
@@ -323,13 +323,13 @@ impl Simulation {
             let params = params.clone();
             self.timed(T_STRAIN, |s| {
                 let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
-                s.confining_pressure.resize(owners, 0.0);
+                s.confining_pressure.resize(material, 0.0);
                 strain_rate::strain_rate_norm(
                     &ctx,
                     &s.state.position,
                     &s.solid_velocity,
                     &s.state.pressure,
-                    &mut s.state.strain_rate[..owners],
+                    &mut s.state.strain_rate[..material],
                     &mut s.confining_pressure,
                 );
             });
@@ -338,14 +338,12 @@ impl Simulation {
                 mu_i::apply(
                     &params,
                     density,
-                    &s.confining_pressure[..owners],
+                    &s.confining_pressure[..material],
                     &st.strain_rate,
-                    &mut st.inertial_number[..owners],
-                    &mut st.friction[..owners],
-                    &mut st.viscosity[..owners],
+                    &mut st.inertial_number[..material],
+                    &mut st.friction[..material],
+                    &mut st.viscosity[..material],
                 );
-                copy_to_ghosts(&mut st.viscosity, &st.mirror, owners);
-                copy_to_ghosts(&mut st.friction, &st.mirror, owners);
             });
         }
 
@@ -415,17 +413,17 @@ impl Simulation {
         if 2.0 * max_star * dt > SKIN_SPACINGS * l {
             self.stats.neighbour_rebuilds += 1;
             self.timed(T_NEIGHBOURS, |s| {
-                s.neighbours.build(&s.position_star, owners, re + SKIN_SPACINGS * l, s.space);
+                s.neighbours.build(&s.position_star, material, owners, re + SKIN_SPACINGS * l, s.space);
             });
         }
 
         self.timed(T_DENSITY, |s| {
             let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
-            number_density::number_density(&ctx, &s.position_star, &mut s.state.number_density[..owners]);
+            number_density::number_density(&ctx, &s.position_star, &mut s.state.number_density[..material]);
         });
         self.timed(T_EOS, |s| {
             let st = &mut s.state;
-            pressure::equation_of_state(&st.number_density[..owners], n0, density, c0, &mut st.pressure[..owners]);
+            pressure::equation_of_state(&st.number_density[..material], n0, density, c0, &mut st.pressure[..material]);
         });
         if let Some(beta) = self.free_surface_beta {
             self.timed(T_FREE, |s| {
@@ -540,7 +538,7 @@ impl Simulation {
         st.max_compression = st.max_compression.max(compression.0);
         st.max_density_deviation = st.max_density_deviation.max(compression.1);
         st.max_speed_m_s = st.max_speed_m_s.max(max_speed);
-        st.mean_neighbours = self.neighbours.mean_count();
+        st.mean_neighbours = self.neighbours.mean_count(material);
         if let Some(v) = viscous_report {
             st.viscous_iterations_total += v.iterations as u64;
             st.viscous_iterations_max = st.viscous_iterations_max.max(v.iterations);

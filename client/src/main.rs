@@ -1,6 +1,7 @@
 //! `grainflow`: run, validate and estimate scenes locally.
 
 mod local;
+mod study;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -39,6 +40,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a family of scenes and report error against cost (study.csv, study.md, plots).
+    Study {
+        study: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print particle count, Δt, steps and a predicted wall time (calibrated by a short run, cached).
     Estimate {
         scene: PathBuf,
@@ -59,6 +67,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
+        Command::Study { study: file, out } => study::study(&file, &out),
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)
         }

@@ -10,6 +10,13 @@ mod validate;
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
 pub use validate::{SceneError, SceneErrors};
 
+/// Parses TOML text into a JSON tree (for files that share the scene's TOML dialect,
+/// such as study files).
+pub fn toml_to_json_value(text: &str) -> Result<serde_json::Value, String> {
+    let doc = text.parse::<toml_edit::Document<String>>().map_err(|e| e.to_string())?;
+    Ok(locate::toml_to_json(doc.as_table()))
+}
+
 use serde::{Deserialize, Serialize};
 
 /// A whole scene: domain, physics, material, geometry, numerics, time, outputs.

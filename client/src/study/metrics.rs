@@ -1,0 +1,184 @@
+//! Figures of merit of one run and errors against its reference: the analytic incline
+//! profile (NOTES.md, Eqs. 21–23), or the finest run / Richardson extrapolation for
+//! collapse runout and final height, with the 2D column-collapse scaling law.
+
+use super::RunRecord;
+use grainflow_solver::scene::Scene;
+use serde::Deserialize;
+use std::path::Path;
+
+/// What a study measures its runs against.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Reference {
+    /// The analytic steady profile of the μ(I) rheology on an incline.
+    InclineAnalytic,
+    /// Runout and final height of a collapse against the finest run (Richardson
+    /// extrapolation with three or more resolutions).
+    Finest,
+}
+
+fn read_csv(path: &Path) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next()?.split(',').map(String::from).collect();
+    let rows = lines.filter_map(|l| l.split(',').map(|v| v.parse().ok()).collect()).collect();
+    Some((header, rows))
+}
+
+fn col(h: &[String], name: &str) -> Option<usize> {
+    h.iter().position(|c| c == name)
+}
+
+/// Measures the figures a reference needs from a finished run's probes.
+pub fn measure(reference: Reference, probe: Option<&str>, scene: &Scene, dir: &Path) -> Vec<(String, f64)> {
+    match reference {
+        Reference::InclineAnalytic => incline(scene, dir, probe.unwrap_or("profile")),
+        Reference::Finest => collapse(scene, dir, probe.unwrap_or("surface")),
+    }
+}
+
+/// Depth of the first block, m.
+fn block_height(scene: &Scene) -> f64 {
+    let (lo, hi) = scene.blocks[0].bounds();
+    hi[1] - lo[1]
+}
+
+fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
+    let Some((h, rows)) = read_csv(&dir.join(format!("probes/{probe}.csv"))) else { return Vec::new() };
+    let (Some(cy), Some(cu), Some(cp), Some(cmu)) =
+        (col(&h, "y_m"), col(&h, "u_m_s"), col(&h, "pressure_pa"), col(&h, "friction_mu"))
+    else {
+        return Vec::new();
+    };
+    let m = scene.mu_i.as_ref().expect("an incline study needs a mu_i scene");
+    let g = scene.physics.gravity.as_ref().map_or(9.81, |g| g.magnitude_m_s2);
+    let theta = scene.physics.gravity.as_ref().map_or(0.0, |g| g.incline_deg).to_radians();
+    let depth = block_height(scene);
+    let rho = scene.material.density_kg_m3;
+    let i_theta = m.i0 * (theta.tan() - m.mu_s) / (m.mu_2 - theta.tan());
+    let analytic = |y: f64| {
+        (2.0 / 3.0)
+            * i_theta
+            * (m.volume_fraction * theta.cos()).sqrt()
+            * (depth / m.grain_diameter_m).powf(1.5)
+            * (1.0 - (1.0 - y / depth).powf(1.5))
+            * (g * m.grain_diameter_m).sqrt()
+    };
+    let mut bins: std::collections::BTreeMap<i64, Vec<&Vec<f64>>> = Default::default();
+    for r in &rows {
+        bins.entry((r[cy] * 1e7).round() as i64).or_default().push(r);
+    }
+    let (mut err2, mut ref2) = (0.0, 0.0);
+    let (mut ys, mut ps, mut mus) = (Vec::new(), Vec::new(), Vec::new());
+    for members in bins.values() {
+        let y = members[0][cy];
+        if y > 0.9 * depth {
+            continue;
+        }
+        let mean = |c: usize| members.iter().map(|r| r[c]).sum::<f64>() / members.len() as f64;
+        let ua = analytic(y);
+        err2 += (mean(cu) - ua).powi(2);
+        ref2 += ua * ua;
+        ys.push(y);
+        ps.push(mean(cp));
+        mus.push(mean(cmu));
+    }
+    if ys.len() < 2 {
+        return Vec::new();
+    }
+    let n = ys.len() as f64;
+    let (my, mp) = (ys.iter().sum::<f64>() / n, ps.iter().sum::<f64>() / n);
+    let slope = ys.iter().zip(&ps).map(|(y, p)| (y - my) * (p - mp)).sum::<f64>()
+        / ys.iter().map(|y| (y - my).powi(2)).sum::<f64>();
+    let expected_slope = rho * g * theta.cos();
+    let residual = (ys.iter().zip(&ps).map(|(y, p)| (p - (mp + slope * (y - my))).powi(2)).sum::<f64>() / n).sqrt();
+    let bulk: Vec<f64> = ys.iter().zip(&mus).filter(|(y, _)| **y < 0.7 * depth).map(|(_, m)| *m).collect();
+    let mu_bulk = bulk.iter().sum::<f64>() / bulk.len().max(1) as f64;
+    vec![
+        ("velocity_l2_error".into(), (err2 / ref2).sqrt()),
+        ("pressure_slope_error".into(), (-slope - expected_slope).abs() / expected_slope),
+        ("mu_bulk_error".into(), (mu_bulk - theta.tan()).abs() / theta.tan()),
+        ("pressure_noise".into(), residual / (rho * g * depth * theta.cos())),
+    ]
+}
+
+fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
+    let Some((h, rows)) = read_csv(&dir.join(format!("probes/{probe}.csv"))) else { return Vec::new() };
+    let (Some(ct), Some(cx), Some(cs)) = (col(&h, "time_s"), col(&h, "x_m"), col(&h, "surface_y_m")) else {
+        return Vec::new();
+    };
+    let last = rows.iter().map(|r| r[ct]).fold(f64::NEG_INFINITY, f64::max);
+    let l = scene.numerics.particle_spacing_m;
+    let (lo, _) = scene.blocks[0].bounds();
+    // The deposit: bins at least two particle layers thick (single sliding particles
+    // ahead of the front are not the deposit).
+    let deposit: Vec<(f64, f64)> =
+        rows.iter().filter(|r| r[ct] == last && r[cs] >= 2.0 * l).map(|r| (r[cx], r[cs])).collect();
+    if deposit.is_empty() {
+        return Vec::new();
+    }
+    let front = deposit.iter().map(|d| d.0).fold(f64::NEG_INFINITY, f64::max);
+    let height = deposit.iter().map(|d| d.1).fold(0.0, f64::max);
+    let (_, hi) = scene.blocks[0].bounds();
+    // A column centred on x = 0 spreads both ways (half width L); one against a wall at
+    // its left spreads one way (width L).
+    let (centre, half_width) = if lo[0] < 0.0 { (0.0, hi[0]) } else { (lo[0], hi[0] - lo[0]) };
+    let aspect = (hi[1] - lo[1]) / half_width;
+    // Lube et al. (2005, Phys. Rev. E 72, 041301), 2D columns: ΔL/L = 1.2 a for a ≲ 2.3,
+    // 1.9 a^(2/3) above.
+    let spread = if aspect <= 2.3 { 1.2 * aspect } else { 1.9 * aspect.powf(2.0 / 3.0) };
+    vec![
+        ("runout_m".into(), front - centre),
+        ("final_height_m".into(), height),
+        ("scaling_law_runout_m".into(), half_width * (1.0 + spread)),
+    ]
+}
+
+/// Fills each record's `*_error` figures against the reference; returns a note on the
+/// reference used (e.g. the Richardson-extrapolated values).
+pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord]) -> Vec<String> {
+    let mut notes = Vec::new();
+    if reference == Reference::InclineAnalytic {
+        notes.push(
+            "Reference: the analytic steady profile of NOTES.md (Eqs. 21–23), computed from each run's scene.".into(),
+        );
+        return notes;
+    }
+    for figure in ["runout_m", "final_height_m"] {
+        let mut by_l: Vec<(f64, f64)> =
+            records.iter().filter_map(|r| r.figure(figure).map(|v| (r.spacing_m, v))).collect();
+        by_l.sort_by(|a, b| a.0.total_cmp(&b.0));
+        by_l.dedup_by(|a, b| a.0 == b.0);
+        if by_l.is_empty() {
+            continue;
+        }
+        let finest = by_l[0];
+        let mut reference_value = finest.1;
+        let mut note = format!("{figure}: reference = finest run (l = {} m) = {:.4}", finest.0, finest.1);
+        if by_l.len() >= 3 {
+            let (f1, f2, f3) = (by_l[0].1, by_l[1].1, by_l[2].1);
+            let r = by_l[1].0 / by_l[0].0;
+            let ratio = (f3 - f2) / (f2 - f1);
+            if ratio.is_finite() && ratio > 1.0 && ((by_l[2].0 / by_l[1].0) - r).abs() < 1e-6 * r {
+                let p = ratio.ln() / r.ln();
+                reference_value = f1 + (f1 - f2) / (r.powf(p) - 1.0);
+                note = format!(
+                    "{figure}: Richardson extrapolation of the three finest runs (observed order {p:.2}) = {reference_value:.4}"
+                );
+            } else {
+                note.push_str(" (the three finest are not in the asymptotic range: no Richardson extrapolation)");
+            }
+        }
+        notes.push(note);
+        for r in records.iter_mut() {
+            if let Some(v) = r.figure(figure) {
+                r.figures.push((
+                    format!("{}_error", figure.trim_end_matches("_m")),
+                    (v - reference_value).abs() / reference_value.abs(),
+                ));
+            }
+        }
+    }
+    notes
+}

@@ -1,5 +1,6 @@
 //! `grainflow`: run, validate and estimate scenes locally.
 
+mod bench;
 mod local;
 mod study;
 
@@ -47,6 +48,17 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the benchmark scenes of cases/bench on 1 and all threads and print the figures.
+    Bench {
+        /// Shorter runs and no 10^6-particle scene.
+        #[arg(long)]
+        quick: bool,
+        /// Where the benchmark runs write their results.
+        #[arg(long, default_value = "target/bench")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print particle count, Δt, steps and a predicted wall time (calibrated by a short run, cached).
     Estimate {
         scene: PathBuf,
@@ -67,6 +79,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
+        Command::Bench { quick, out, json } => bench::bench(quick, &out, json),
         Command::Study { study: file, out } => study::study(&file, &out),
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)

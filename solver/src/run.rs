@@ -329,6 +329,7 @@ fn run_in_pool(
             particle_steps_per_second: if wall > 0.0 { stats.particle_steps as f64 / wall } else { 0.0 },
             stages: sim.stage_times().into_iter().map(Into::into).collect(),
             output_s,
+            peak_rss_bytes: crate::output::manifest::peak_rss_bytes(),
         },
         snapshots: snapshots.into_iter().map(|(_, f)| f).collect(),
         probes: probe_files,

@@ -58,6 +58,17 @@ pub struct Cost {
     pub stages: Vec<StageTimeRecord>,
     /// Wall time of snapshot and probe output, s.
     pub output_s: f64,
+    /// Peak resident memory of the process at the end of the run, bytes (Linux only).
+    #[serde(default)]
+    pub peak_rss_bytes: Option<u64>,
+}
+
+/// Peak resident set size of this process (VmHWM), bytes; None where /proc is absent.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, Default)]

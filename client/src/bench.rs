@@ -1,0 +1,175 @@
+//! `grainflow bench`: runs the benchmark scenes of `cases/bench/` on 1 thread and on all
+//! threads, each in a fresh `grainflow run` process (so peak memory is its own), and
+//! prints particles, neighbours, steps, wall time, particle-steps/s, pair interactions/s,
+//! time per stage, viscous iterations, peak memory per particle, and for the water
+//! dam-break the front against the experiment.
+
+use grainflow_solver::output::manifest::Manifest;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+struct Bench {
+    name: String,
+    scene: PathBuf,
+    set: Vec<String>,
+}
+
+fn cases_dir() -> PathBuf {
+    // Run from the repository root, or from anywhere with GRAINFLOW_CASES set.
+    std::env::var_os("GRAINFLOW_CASES").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("cases"))
+}
+
+/// Benchmarks: the two dam-breaks and a scaling series of the granular dam-break at
+/// ~1e4, 1e5 (and 1e6 unless quick) particles for a fixed 20 steps.
+fn benches(quick: bool) -> Vec<Bench> {
+    let bench = cases_dir().join("bench");
+    let mut v = vec![
+        Bench {
+            name: "water_dam_break_val2d".into(),
+            scene: bench.join("water_dam_break_val2d.toml"),
+            set: if quick { vec!["time.end_s=0.05".into()] } else { vec![] },
+        },
+        Bench {
+            name: "granular_dam_break".into(),
+            scene: bench.join("granular_dam_break.toml"),
+            set: if quick { vec!["time.end_s=0.05".into()] } else { vec![] },
+        },
+    ];
+    let area: f64 = 0.18 * 0.1;
+    let sizes: &[f64] = if quick { &[1e4, 1e5] } else { &[1e4, 1e5, 1e6] };
+    for &n in sizes {
+        let l = (area / n).sqrt();
+        let dt = 0.25 * l / 10.0;
+        v.push(Bench {
+            name: format!("granular_dam_break_{n:.0e}"),
+            scene: bench.join("granular_dam_break.toml"),
+            set: vec![
+                format!("numerics.particle_spacing_m={l}"),
+                format!("time.end_s={}", 20.0 * dt),
+                "output.snapshot_interval_s=0".into(),
+                "numerics.max_particles=5000000".into(),
+            ],
+        });
+    }
+    v
+}
+
+fn run_one(exe: &Path, b: &Bench, threads: usize, out: &Path) -> Result<Manifest, String> {
+    let dir = out.join(format!("{}_t{threads}", b.name));
+    let mut cmd = Command::new(exe);
+    cmd.arg("run").arg(&b.scene).arg("--out").arg(&dir).arg("--threads").arg(threads.to_string());
+    for s in &b.set {
+        cmd.arg("--set").arg(s);
+    }
+    let status = cmd
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .map_err(|e| e.to_string())?;
+    let text =
+        std::fs::read_to_string(dir.join("manifest.json")).map_err(|e| format!("{} (exit {status}): {e}", b.name))?;
+    serde_json::from_str(&text).map_err(|e| e.to_string())
+}
+
+/// Front position against the experiment at its times within the run: (t, sim, exp).
+fn front_against_experiment(dir: &Path) -> Vec<(f64, f64, f64)> {
+    let exp = std::fs::read_to_string(cases_dir().join("bench/data/water_dam_break_front.csv")).unwrap_or_default();
+    let sim = std::fs::read_to_string(dir.join("probes/front.csv")).unwrap_or_default();
+    let sim: Vec<(f64, f64)> = sim
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<f64> = l.split(',').filter_map(|v| v.parse().ok()).collect();
+            (f.len() >= 2).then(|| (f[0], f[1]))
+        })
+        .collect();
+    let mut out = Vec::new();
+    for line in exp.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let f: Vec<f64> = line.split(',').filter_map(|v| v.parse().ok()).collect();
+        if f.len() < 2 {
+            continue;
+        }
+        if let Some(w) = sim.windows(2).find(|w| w[0].0 <= f[0] && w[1].0 >= f[0]) {
+            let a = (f[0] - w[0].0) / (w[1].0 - w[0].0);
+            out.push((f[0], w[0].1 + a * (w[1].1 - w[0].1), f[1]));
+        }
+    }
+    out
+}
+
+pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut results = Vec::new();
+    for b in benches(quick) {
+        for threads in if all > 1 { vec![1, all] } else { vec![1] } {
+            eprintln!("running {} on {threads} thread(s)...", b.name);
+            let m = match run_one(&exe, &b, threads, out) {
+                Ok(m) => m,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            let pairs_per_s =
+                m.statistics.mean_neighbours * m.cost.particle_steps as f64 / m.cost.wall_time_s.max(1e-9);
+            let total = m.particles.material + m.particles.wall + m.particles.ghost;
+            let mem = m.cost.peak_rss_bytes.map(|b| b as f64 / total as f64);
+            let front = if b.name == "water_dam_break_val2d" {
+                front_against_experiment(&out.join(format!("{}_t{threads}", b.name)))
+            } else {
+                Vec::new()
+            };
+            if !json {
+                println!("\n{} — {} thread(s): {}", b.name, threads, m.message);
+                println!(
+                    "  particles {} material ({} in all), mean neighbours {:.1}, steps {}, wall {:.2} s",
+                    m.particles.material, total, m.statistics.mean_neighbours, m.cost.steps, m.cost.wall_time_s
+                );
+                println!(
+                    "  {:.3e} particle-steps/s, {:.3e} pair interactions/s, viscous CG iterations {:.1}/step, peak memory {} B/particle",
+                    m.cost.particle_steps_per_second,
+                    pairs_per_s,
+                    m.statistics.viscous_iterations_total as f64 / m.cost.steps.max(1) as f64,
+                    mem.map_or("?".into(), |b| format!("{b:.0}"))
+                );
+                let stage_total: f64 = m.cost.stages.iter().map(|s| s.seconds).sum();
+                println!(
+                    "  stages: {}; output {:.2} s ({:.1} % of wall)",
+                    m.cost
+                        .stages
+                        .iter()
+                        .map(|s| format!("{} {:.2} s", s.name, s.seconds))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    m.cost.output_s,
+                    100.0 * m.cost.output_s / m.cost.wall_time_s.max(1e-9)
+                );
+                let _ = stage_total;
+                for (t, sim, exp) in &front {
+                    println!(
+                        "  front at t = {t:.3} s: {sim:.3} m, experiment {exp:.3} m, error {:+.1} %",
+                        100.0 * (sim - exp) / exp
+                    );
+                }
+            }
+            results.push(serde_json::json!({
+                "bench": b.name, "threads": threads, "manifest_status": m.status, "particles": m.particles.material,
+                "total_particles": total, "mean_neighbours": m.statistics.mean_neighbours, "steps": m.cost.steps,
+                "wall_time_s": m.cost.wall_time_s, "particle_steps_per_second": m.cost.particle_steps_per_second,
+                "pair_interactions_per_second": pairs_per_s, "stages": m.cost.stages, "output_s": m.cost.output_s,
+                "peak_bytes_per_particle": mem, "front": front,
+            }));
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&results).unwrap_or_default());
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,86 @@
+//! The scenes of `cases/hard/`, shortened to fit CI, must run to their end without NaN,
+//! with no particle through a wall, with max |n*/n0 − 1| under 0.05, and (granular
+//! scenes) with kinetic energy never above the initial kinetic energy plus the work done
+//! by gravity. The 0.05 bound: interior particles may sit up to 3 % below n0 before the
+//! free-surface test (β = 0.97) catches them, and the weakly-compressible design target
+//! is about 1 % compression (c0 ≥ 10 U_max); 0.05 leaves margin over both while catching
+//! any real loss of incompressibility (the compression guard stops runs at 0.1).
+//! Full-length runs are documented in docs/stability.md.
+
+mod common;
+use common::{column, load, read_csv, run_scene};
+use grainflow_solver::output::manifest::RunStatus;
+
+const DENSITY_DEVIATION_BOUND: f64 = 0.05;
+
+fn check(case: &str, end_s: &str, granular: bool) {
+    let scene = load(&format!("hard/{case}.toml"), &[&format!("time.end_s={end_s}"), "output.snapshot_interval_s=0"]);
+    let (m, dir) = run_scene(&scene, &format!("hard-{case}"), 2);
+    assert_eq!(m.status, RunStatus::Succeeded, "{case}: {}", m.message);
+    assert!(m.accuracy.max_speed_m_s.is_finite() && m.accuracy.final_kinetic_energy_j_per_m.is_finite(), "{case}");
+    assert!(
+        m.accuracy.max_density_deviation < DENSITY_DEVIATION_BOUND,
+        "{case}: max |n/n0 - 1| = {}",
+        m.accuracy.max_density_deviation
+    );
+    if granular {
+        let (h, rows) = read_csv(&dir.join("probes/energy.csv"));
+        let (ke, work) = (column(&h, "kinetic_energy_j_per_m"), column(&h, "gravity_work_j_per_m"));
+        let ke0 = m.accuracy.initial_kinetic_energy_j_per_m;
+        for r in &rows {
+            let available = ke0 + r[work];
+            assert!(
+                r[ke] <= available * (1.0 + 1e-9) + 1e-12,
+                "{case}: kinetic energy {} J/m above {} J/m at t = {}",
+                r[ke],
+                available,
+                r[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn tall_column_a8() {
+    check("tall_column", "0.3", true);
+}
+
+#[test]
+fn incline_steeper_than_atan_mu2() {
+    check("steep_incline", "0.5", true);
+}
+
+#[test]
+fn fine_resolution_l_1mm() {
+    check("fine_column", "0.03", true);
+}
+
+#[test]
+fn viscosity_cap_5000() {
+    check("eta_5000", "0.3", true);
+}
+
+#[test]
+fn thin_layer_two_particles_deep() {
+    check("thin_layer", "0.5", true);
+}
+
+#[test]
+fn column_onto_an_obstacle() {
+    check("obstacle", "0.3", true);
+}
+
+#[test]
+fn long_incline_first_second() {
+    check("long_incline", "1.0", true);
+}
+
+#[test]
+fn granular_jet_hitting_the_bed() {
+    check("jet", "0.15", true);
+}
+
+#[test]
+fn very_low_viscosity_water() {
+    check("low_viscosity_water", "0.15", false);
+}

@@ -91,7 +91,7 @@ proptest! {
     ) {
         let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0);
         let set = if value.is_nan() { format!("{key}=nan") } else { format!("{key}={value}") };
-        let result = load_scene_str(&text, SceneFormat::Toml, "random.toml", &[set.clone()]);
+        let result = load_scene_str(&text, SceneFormat::Toml, "random.toml", std::slice::from_ref(&set));
         // mu_s = 0 is a valid (frictionless-static) value and courant = 1e9 is invalid, etc.:
         // the property is that an out-of-range value never passes silently.
         if let Ok(loaded) = result {

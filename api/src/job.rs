@@ -114,6 +114,18 @@ pub struct JobView {
     /// Total size of the result files, bytes.
     pub result_size_bytes: Option<u64>,
     pub links: JobLinks,
+    /// Priority within the owner's queue (higher first).
+    #[serde(default)]
+    pub priority: i64,
+    /// The earlier job whose result this one reuses (identical canonical scene and solver).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reused_from: Option<String>,
+    /// The sweep this job is a point of.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_id: Option<String>,
+    /// Every attempt a worker made (shown by `GET /jobs/{id}`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub history: Vec<crate::lab::AttemptView>,
 }
 
 /// One page of jobs, newest first.

@@ -41,6 +41,48 @@ pub struct Config {
     /// Least interval between live snapshot frames sent to watchers, ms.
     #[arg(long, env = "GRAINFLOW_FRAME_INTERVAL_MS", default_value_t = 250)]
     pub frame_interval_ms: u64,
+    /// Which parts run here: `api` (HTTP, no workers), `worker` (workers and the sweeper;
+    /// PostgreSQL only) or `all`.
+    #[arg(long, env = "GRAINFLOW_ROLE", value_enum, default_value_t = Role::All)]
+    pub role: Role,
+    /// Require a token even on a loopback address with no users.
+    #[arg(long, env = "GRAINFLOW_REQUIRE_AUTH")]
+    pub require_auth: bool,
+    /// Largest particle count of any job (413 above it).
+    #[arg(long, env = "GRAINFLOW_MAX_PARTICLES", default_value_t = 5_000_000)]
+    pub max_particles: u64,
+    /// Most points in one sweep.
+    #[arg(long, env = "GRAINFLOW_MAX_SWEEP_POINTS", default_value_t = 1_000)]
+    pub max_sweep_points: usize,
+    /// Submissions (jobs or sweeps) per second each token may make, sustained.
+    #[arg(long, env = "GRAINFLOW_SUBMIT_RATE", default_value_t = 2.0)]
+    pub submit_rate_per_s: f64,
+    /// Submissions a token may make in a burst.
+    #[arg(long, env = "GRAINFLOW_SUBMIT_BURST", default_value_t = 60)]
+    pub submit_burst: u32,
+    /// Default quota: jobs of one user running at once (more wait in the queue).
+    #[arg(long, env = "GRAINFLOW_QUOTA_RUNNING", default_value_t = 4)]
+    pub quota_running: i64,
+    /// Default quota: queued jobs per user.
+    #[arg(long, env = "GRAINFLOW_QUOTA_QUEUED", default_value_t = 1_000)]
+    pub quota_queued: i64,
+    /// Default quota: particles per job.
+    #[arg(long, env = "GRAINFLOW_QUOTA_PARTICLES", default_value_t = 1_000_000)]
+    pub quota_particles: i64,
+    /// Default quota: estimated particle-steps per job.
+    #[arg(long, env = "GRAINFLOW_QUOTA_PARTICLE_STEPS", default_value_t = 10_000_000_000_000)]
+    pub quota_particle_steps: i64,
+    /// Default quota: stored result bytes per user.
+    #[arg(long, env = "GRAINFLOW_QUOTA_RESULT_BYTES", default_value_t = 50 * 1024 * 1024 * 1024)]
+    pub quota_result_bytes: i64,
+}
+
+/// The parts of the service a process runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Role {
+    Api,
+    Worker,
+    All,
 }
 
 impl Config {

@@ -1,9 +1,12 @@
 //! grainflow simulation service: an axum HTTP API over a job table (SQLite or
 //! PostgreSQL), worker tasks that run the solver, websocket streams and stored results.
 
+pub mod admin;
+pub mod auth;
 pub mod config;
 pub mod error;
 pub mod hub;
+pub mod lab;
 pub mod openapi;
 pub mod routes;
 pub mod state;
@@ -33,12 +36,26 @@ pub struct Service {
 
 /// Opens the store (running migrations), creates the data directory, and starts the HTTP
 /// server on `listener` with the workers.
-pub async fn start(config: Config, listener: TcpListener) -> Result<Service, BoxError> {
+///
+/// `--role api` starts no workers (the sweeper still runs); `--role worker` serves only
+/// `/api/v1/health` and needs PostgreSQL.
+pub async fn start(mut config: Config, listener: TcpListener) -> Result<Service, BoxError> {
+    let url = config.database_url();
+    let on_postgres = url.starts_with("postgres:") || url.starts_with("postgresql:");
+    if config.role == config::Role::Worker && !on_postgres {
+        return Err("--role worker needs a shared PostgreSQL database (DATABASE_URL=postgres://…); \
+                    SQLite is the single-process embedded store: use --role all"
+            .into());
+    }
+    if config.role == config::Role::Api {
+        config.workers = 0;
+    }
     std::fs::create_dir_all(config.jobs_dir())?;
-    let store = Store::connect(&config.database_url()).await?;
+    let store = Store::connect(&url).await?;
+    let role = config.role;
     let state = AppState::new(store, config);
     let addr = listener.local_addr()?;
-    let router = app(state.clone());
+    let router = if role == config::Role::Worker { routes::health_only(state.clone()) } else { app(state.clone()) };
     let mut shutdown = state.shutdown.subscribe();
     let server = tokio::spawn(async move {
         let stopping = async move {
@@ -49,7 +66,7 @@ pub async fn start(config: Config, listener: TcpListener) -> Result<Service, Box
         }
     });
     let workers = worker::spawn_workers(&state);
-    tracing::info!(%addr, database = state.store.backend(), "grainflow-server listening");
+    tracing::info!(%addr, database = state.store.backend(), role = ?role, "grainflow-server listening");
     Ok(Service { addr, state, server, workers })
 }
 

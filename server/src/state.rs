@@ -24,6 +24,8 @@ pub struct App {
     pub shutdown: watch::Sender<bool>,
     /// Cancel flags of the attempts running in this process, by job id.
     pub running: Mutex<HashMap<String, CancelFlag>>,
+    /// Per-token submission rate limit.
+    pub limiter: crate::auth::RateLimiter,
 }
 
 /// The state handed to axum: a cheap clone of `Arc<App>`.
@@ -41,11 +43,12 @@ impl AppState {
     pub fn new(store: Store, config: Config) -> Self {
         AppState(Arc::new(App {
             store,
-            config,
             hub: Hub::default(),
             wake: Notify::new(),
             shutdown: watch::Sender::new(false),
+            limiter: crate::auth::RateLimiter::new(config.submit_rate_per_s, config.submit_burst),
             running: Mutex::new(HashMap::new()),
+            config,
         }))
     }
 
@@ -84,5 +87,9 @@ pub fn job_view(row: &JobRow) -> JobView {
         result_location: row.result_dir.clone(),
         result_size_bytes: row.result_bytes.map(|b| b.max(0) as u64),
         links: JobLinks::for_job(&row.id),
+        priority: row.priority,
+        reused_from: row.reused_from.clone(),
+        sweep_id: row.sweep_id.clone(),
+        history: Vec::new(),
     }
 }

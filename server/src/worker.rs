@@ -46,9 +46,12 @@ async fn worker_loop(state: AppState, name: String) {
         let token = uuid::Uuid::new_v4().to_string();
         let now = now_ms();
         let lease_end = now + state.config.lease_ms as i64;
-        match state.store.claim(&name, &token, now, lease_end).await {
+        match state.store.claim_fair(&name, &token, now, lease_end, state.config.quota_running).await {
             Ok(Some(job)) => {
                 tracing::info!(job = %job.id, worker = %name, attempt = job.attempts, "claimed");
+                if let Err(e) = state.store.attempt_started(&job, &token, now).await {
+                    tracing::warn!(job = %job.id, "cannot record the attempt: {e}");
+                }
                 run_job(&state, job, token).await;
                 continue;
             }
@@ -245,6 +248,7 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     state.running.lock().expect("running lock").remove(&id);
 
     if lease_lost.load(Ordering::SeqCst) {
+        let _ = state.store.attempt_ended(&id, &token, "lost", now_ms()).await;
         append_log(&out_dir, "lease lost; this attempt's outcome is discarded");
         tracing::warn!(job = %id, "lease lost during run; outcome discarded");
         return;
@@ -259,7 +263,10 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
             if manifest.status == RunStatus::Cancelled && state.is_shutting_down() && !user_cancelled {
                 append_log(&out_dir, "service shutting down; job re-queued");
                 match state.store.requeue(&id, &token).await {
-                    Ok(true) => state.hub.notify_state(&id, JobState::Queued),
+                    Ok(true) => {
+                        let _ = state.store.attempt_ended(&id, &token, "requeued", now_ms()).await;
+                        state.hub.notify_state(&id, JobState::Queued)
+                    }
                     Ok(false) => tracing::warn!(job = %id, "re-queue refused: lease lost"),
                     Err(e) => tracing::warn!(job = %id, "re-queue failed: {e}"),
                 }
@@ -312,10 +319,12 @@ async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
     outcome.result_bytes = Some(tokio::task::spawn_blocking(move || dir_size(&dir)).await.unwrap_or(0) as i64);
     match state.store.finish(id, token, now_ms(), &outcome).await {
         Ok(true) => {
+            let _ = state.store.attempt_ended(id, token, outcome.state.as_str(), now_ms()).await;
             tracing::info!(job = %id, state = %outcome.state, "finished");
             state.hub.finish(id, outcome.state);
         }
         Ok(false) => {
+            let _ = state.store.attempt_ended(id, token, "lost", now_ms()).await;
             tracing::warn!(job = %id, "late write refused: attempt no longer holds the lease")
         }
         Err(e) => tracing::error!(job = %id, "cannot record outcome: {e}"),

@@ -1,11 +1,12 @@
 //! Stored results of a job: the listing with its manifest, one file (never outside the
 //! job's directory), and all files as one streamed tar archive.
 
+use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::AppState;
 use crate::worker::job_dir;
 use axum::body::{Body, Bytes};
-use axum::extract::{Path, State};
+use axum::extract::{Extension, Path, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
@@ -21,8 +22,13 @@ pub fn router() -> Router<AppState> {
 }
 
 /// The job's result directory, 404 when the job or its directory does not exist.
-async fn existing_dir(state: &AppState, id: &str) -> Result<(PathBuf, crate::store::JobRow), ApiError> {
+async fn existing_dir(
+    state: &AppState,
+    caller: &Caller,
+    id: &str,
+) -> Result<(PathBuf, crate::store::JobRow), ApiError> {
     let row = state.store.get(id).await?.ok_or_else(|| ApiError::not_found("job"))?;
+    caller.check(&row)?;
     let dir = job_dir(state, id);
     if !dir.is_dir() {
         return Err(ApiError::not_found("results of this job"));
@@ -48,8 +54,12 @@ fn collect_files(root: &FsPath, dir: &FsPath, out: &mut Vec<FileEntry>) {
     }
 }
 
-async fn listing(State(state): State<AppState>, Path(id): Path<String>) -> Result<Json<ResultsView>, ApiError> {
-    let (dir, row) = existing_dir(&state, &id).await?;
+async fn listing(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    Path(id): Path<String>,
+) -> Result<Json<ResultsView>, ApiError> {
+    let (dir, row) = existing_dir(&state, &caller, &id).await?;
     let manifest = match tokio::fs::read(dir.join("manifest.json")).await {
         Ok(bytes) => serde_json::from_slice(&bytes).ok(),
         Err(_) => None,
@@ -103,8 +113,12 @@ fn content_type(path: &FsPath) -> &'static str {
     }
 }
 
-async fn file(State(state): State<AppState>, Path((id, path)): Path<(String, String)>) -> Result<Response, ApiError> {
-    let (dir, _) = existing_dir(&state, &id).await?;
+async fn file(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    Path((id, path)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    let (dir, _) = existing_dir(&state, &caller, &id).await?;
     let full = resolve_inside(&dir, &path)?;
     let bytes = tokio::fs::read(&full).await?;
     Ok(([(header::CONTENT_TYPE, content_type(&full))], bytes).into_response())
@@ -142,8 +156,12 @@ impl std::io::Write for ChannelWriter {
     }
 }
 
-async fn archive(State(state): State<AppState>, Path(id): Path<String>) -> Result<Response, ApiError> {
-    let (dir, _) = existing_dir(&state, &id).await?;
+async fn archive(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let (dir, _) = existing_dir(&state, &caller, &id).await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(4);
     let prefix = id.clone();
     tokio::task::spawn_blocking(move || {

@@ -2,11 +2,12 @@
 //! progress (at most ~10 per second), state changes and the latest snapshot frames
 //! (intermediate frames are dropped for slow clients), and ends with the final state.
 
+use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::{AppState, job_view};
 use axum::Router;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Path, State};
+use axum::extract::{Extension, Path, State};
 use axum::response::Response;
 use axum::routing::get;
 use grainflow_api::{JobState, StreamMessage};
@@ -18,12 +19,11 @@ pub fn router() -> Router<AppState> {
 
 async fn upgrade(
     State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
     Path(id): Path<String>,
     ws: WebSocketUpgrade,
 ) -> Result<Response, ApiError> {
-    if state.store.get(&id).await?.is_none() {
-        return Err(ApiError::not_found("job"));
-    }
+    caller.check(&state.store.get(&id).await?.ok_or_else(|| ApiError::not_found("job"))?)?;
     Ok(ws.on_upgrade(move |socket| async move {
         if let Err(e) = watch_job(socket, state, id).await {
             tracing::debug!("stream ended: {e}");

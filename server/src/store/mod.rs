@@ -2,6 +2,7 @@
 //! migrations. Queries shared by both backends live here; connecting and claiming, which
 //! differ, live in the backend modules.
 
+pub mod lab;
 mod postgres;
 mod sqlite;
 
@@ -49,6 +50,14 @@ pub struct JobRow {
     pub diagnosis_json: Option<String>,
     pub result_dir: Option<String>,
     pub result_bytes: Option<i64>,
+    pub priority: i64,
+    pub solver_version: String,
+    pub reused_from: Option<String>,
+    pub particles: Option<i64>,
+    pub particle_steps: Option<i64>,
+    pub sweep_id: Option<String>,
+    pub sweep_index: Option<i64>,
+    pub sweep_point_json: Option<String>,
 }
 
 impl JobRow {
@@ -168,9 +177,25 @@ impl Store {
         now_ms: i64,
         lease_expires_ms: i64,
     ) -> Result<Option<JobRow>, sqlx::Error> {
+        self.claim_fair(worker, lease_token, now_ms, lease_expires_ms, i64::MAX).await
+    }
+
+    /// Claims the next queued job fairly across owners (see [`lab::CLAIM_ORDER`]): owners
+    /// with fewer running jobs first, then the least recently served owner, then per-job
+    /// priority, then submission time; owners at their running-jobs quota
+    /// (`default_max_running` unless overridden per user) are skipped.
+    pub async fn claim_fair(
+        &self,
+        worker: &str,
+        lease_token: &str,
+        now_ms: i64,
+        lease_expires_ms: i64,
+        default_max_running: i64,
+    ) -> Result<Option<JobRow>, sqlx::Error> {
+        let max = default_max_running;
         match self {
-            Store::Sqlite(pool) => sqlite::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await,
-            Store::Postgres(pool) => postgres::claim(pool, worker, lease_token, now_ms, lease_expires_ms).await,
+            Store::Sqlite(pool) => sqlite::claim(pool, worker, lease_token, now_ms, lease_expires_ms, max).await,
+            Store::Postgres(pool) => postgres::claim(pool, worker, lease_token, now_ms, lease_expires_ms, max).await,
         }
     }
 

@@ -24,20 +24,17 @@ pub(super) async fn claim(
     lease_token: &str,
     now_ms: i64,
     lease_expires_ms: i64,
+    default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
-    const SQL: &str = "UPDATE jobs SET state = 'running', attempts = attempts + 1, \
-         lease_token = $1, lease_expires_ms = $2, worker = $3, \
-         started_at_ms = COALESCE(started_at_ms, $4) \
-         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' \
-                     ORDER BY submitted_at_ms, id LIMIT 1) \
-         RETURNING *";
+    let sql = super::lab::claim_sql("");
     let mut conn = pool.acquire().await?;
     sqlx::query("BEGIN IMMEDIATE").execute(&mut *conn).await?;
-    let claimed = sqlx::query_as::<_, JobRow>(SQL)
+    let claimed = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
         .bind(lease_token)
         .bind(lease_expires_ms)
         .bind(worker)
         .bind(now_ms)
+        .bind(default_max_running)
         .fetch_optional(&mut *conn)
         .await;
     match claimed {

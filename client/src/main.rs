@@ -1,6 +1,7 @@
 //! `grainflow`: run, validate and estimate scenes locally.
 
 mod local;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -52,6 +53,34 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Submit a parameter sweep to a server (one job per combination), wait, print the table.
+    Sweep {
+        scene: PathBuf,
+        /// A varied key path and its values: key.path=v1,v2,… (repeatable; every combination runs).
+        #[arg(long = "vary", value_name = "KEY=V1,V2,...", required = true)]
+        vary: Vec<String>,
+        /// Override a scene value at every point: key.path=value (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Server URL.
+        #[arg(long, env = "GRAINFLOW_SERVER", default_value = "http://127.0.0.1:8080")]
+        server: String,
+        /// Name of the sweep (default: the scene's name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Priority within your queue (higher first).
+        #[arg(long, default_value_t = 0)]
+        priority: i64,
+        /// Reuse earlier finished results of identical points.
+        #[arg(long)]
+        reuse: bool,
+        /// Print the submitted sweep and return without waiting.
+        #[arg(long)]
+        no_wait: bool,
+        /// Print the sweep view as JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -61,6 +90,19 @@ fn main() -> ExitCode {
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)
+        }
+        Command::Sweep { scene, vary, set, server, name, priority, reuse, no_wait, json } => {
+            sweep::run(sweep::SweepArgs {
+                scene: &scene,
+                vary: &vary,
+                set: &set,
+                server: &server,
+                name,
+                priority,
+                reuse,
+                no_wait,
+                json,
+            })
         }
     }
 }

@@ -9,7 +9,8 @@ pub const CLAIM_ORDER: &str = "o.running, o.last_start, j.priority DESC, j.submi
 
 /// The one atomic claim statement: per-owner running count and last start in a CTE, the
 /// candidate chosen by [`CLAIM_ORDER`] among owners under their running-jobs quota
-/// (`$5` is the default quota). `lock` is `FOR UPDATE OF j SKIP LOCKED` on PostgreSQL.
+/// (`$5` is the default quota; owners who are not users, i.e. jobs of the open local
+/// server, have none). `lock` is `FOR UPDATE OF j SKIP LOCKED` on PostgreSQL.
 /// Binds: `$1` lease token, `$2` lease end, `$3` worker, `$4` now, `$5` default quota.
 pub fn claim_sql(lock: &str) -> String {
     format!(
@@ -21,7 +22,7 @@ pub fn claim_sql(lock: &str) -> String {
              started_at_ms = COALESCE(started_at_ms, $4) \
          WHERE id = (SELECT j.id FROM jobs j JOIN o ON o.owner = j.owner \
                      LEFT JOIN users u ON u.name = j.owner \
-                     WHERE j.state = 'queued' AND o.running < COALESCE(u.max_running, $5) \
+                     WHERE j.state = 'queued' AND o.running < COALESCE(u.max_running, CASE WHEN u.name IS NULL THEN 9223372036854775807 ELSE $5 END) \
                      ORDER BY {CLAIM_ORDER} LIMIT 1{lock}) \
          RETURNING *"
     )

@@ -4,7 +4,9 @@
 
 mod common;
 mod concurrency;
+mod lab;
 mod lifecycle;
 mod recovery;
 mod results;
 mod submit;
+mod workers;

@@ -28,7 +28,7 @@ fn scene_body() -> Value {
 /// The OpenAPI document.
 pub fn document() -> Value {
     let job = json!({"$ref": "#/components/schemas/JobView"});
-    json!({
+    let mut doc = json!({
         "openapi": "3.0.3",
         "info": {"title": "grainflow simulation service", "version": env!("CARGO_PKG_VERSION")},
         "servers": [{"url": "/api/v1"}],
@@ -129,5 +129,112 @@ pub fn document() -> Value {
                 "code": {"type": "string"}, "message": {"type": "string"}, "details": {}
             }}}}
         }}
-    })
+    });
+    add_lab(&mut doc);
+    doc
+}
+
+/// The lab-server parts: bearer auth, reuse and priority on submission, attempt history,
+/// sweeps, `/me` and the admin endpoints.
+fn add_lab(doc: &mut Value) {
+    let auth = json!({
+        "401": error_response("Missing, invalid or revoked token (code unauthorized)"),
+        "403": error_response("Admins only (code forbidden), or a per-job quota (code quota_exceeded)"),
+        "429": error_response("Per-token submission rate (code rate_limited) or a usage quota (code quota_exceeded)")
+    });
+    let paths = doc["paths"].as_object_mut().expect("paths");
+    if let Some(post) = paths.get_mut("/jobs").and_then(|p| p.get_mut("post")) {
+        let params = post["parameters"].as_array_mut().expect("parameters");
+        params.push(json!({"name": "reuse", "in": "query", "schema": {"type": "boolean"},
+            "description": "Return an identical earlier succeeded result at once (also header X-Grainflow-Reuse: true)"}));
+        params.push(json!({"name": "priority", "in": "query", "schema": {"type": "integer"},
+            "description": "Priority within the owner's queue, higher first (also header X-Grainflow-Priority)"}));
+        let responses = post["responses"].as_object_mut().expect("responses");
+        for (code, body) in auth.as_object().expect("object") {
+            responses.insert(code.clone(), body.clone());
+        }
+        responses.insert("413".into(), error_response("Body too large or too many particles (scene_too_large)"));
+    }
+    paths.insert("/sweeps".into(), json!({
+        "post": {"summary": "Create a sweep: one job per point of a grid or list over key paths",
+                 "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SweepRequest"}}}},
+                 "responses": {"201": json_response("The sweep", "SweepView"), "400": error_response("Bad grid or points"),
+                               "413": error_response("Too many points or particles"), "422": error_response("Invalid point scenes; each in details"),
+                               "403": auth["403"].clone(), "429": auth["429"].clone()}},
+        "get": {"summary": "The caller's sweeps (an admin's: all), newest first, counts only",
+                "responses": {"200": {"description": "Sweeps", "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/SweepView"}}}}}}}
+    }));
+    paths.insert("/sweeps/{id}".into(), json!({
+        "get": {"summary": "A sweep's points, states and headline figures", "parameters": [id_param()],
+                "responses": {"200": json_response("The sweep", "SweepView"), "404": error_response("No such sweep (or another user's)")}}
+    }));
+    paths.insert("/me".into(), json!({
+        "get": {"summary": "The caller, their limits and current use", "responses": {"200": json_response("Caller", "MeView")}}
+    }));
+    paths.insert("/admin/users".into(), json!({
+        "get": {"summary": "Users with quotas and use (admins)", "responses": {"200": {"description": "Users",
+            "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/UserView"}}}}},
+            "403": error_response("Admins only")}},
+        "post": {"summary": "Add a user; the reply holds their token, shown once (admins)",
+                 "requestBody": {"content": {"application/json": {"schema": {"type": "object", "properties": {"name": {"type": "string"}, "admin": {"type": "boolean"}}}}}},
+                 "responses": {"201": {"description": "name, admin, token"}, "409": error_response("User exists")}}
+    }));
+    paths.insert("/admin/users/{name}/quota".into(), json!({
+        "put": {"summary": "Replace a user's quota overrides (null = server default) (admins)",
+                "parameters": [{"name": "name", "in": "path", "required": true, "schema": {"type": "string"}}],
+                "requestBody": {"content": {"application/json": {"schema": {"$ref": "#/components/schemas/Quota"}}}},
+                "responses": {"200": json_response("The user", "UserView"), "404": error_response("No such user")}}
+    }));
+    paths.insert("/admin/users/{name}/tokens".into(), json!({
+        "post": {"summary": "A new token for a user, shown once (admins)",
+                 "parameters": [{"name": "name", "in": "path", "required": true, "schema": {"type": "string"}}],
+                 "responses": {"201": {"description": "name, token"}, "404": error_response("No such user")}}
+    }));
+    let quota = json!({"type": "object", "properties": {
+        "max_running": {"type": "integer", "nullable": true}, "max_queued": {"type": "integer", "nullable": true},
+        "max_particles": {"type": "integer", "nullable": true}, "max_particle_steps": {"type": "integer", "nullable": true},
+        "max_result_bytes": {"type": "integer", "nullable": true}}});
+    let schemas = doc["components"]["schemas"].as_object_mut().expect("schemas");
+    if let Some(props) = schemas.get_mut("JobView").and_then(|j| j["properties"].as_object_mut()) {
+        props.insert("priority".into(), json!({"type": "integer"}));
+        props.insert("reused_from".into(), json!({"type": "string", "nullable": true}));
+        props.insert("sweep_id".into(), json!({"type": "string", "nullable": true}));
+        props.insert("history".into(), json!({"type": "array", "items": {"$ref": "#/components/schemas/Attempt"}}));
+    }
+    schemas.insert("Attempt".into(), json!({"type": "object", "properties": {
+        "attempt": {"type": "integer"}, "worker": {"type": "string"}, "started_at": {"type": "string", "format": "date-time"},
+        "ended_at": {"type": "string", "format": "date-time", "nullable": true},
+        "outcome": {"type": "string", "enum": ["running", "succeeded", "failed", "cancelled", "requeued", "lost"]}}}));
+    schemas.insert("Quota".into(), quota.clone());
+    schemas.insert("UserView".into(), json!({"type": "object", "properties": {
+        "name": {"type": "string"}, "admin": {"type": "boolean"}, "created_at": {"type": "string"},
+        "overrides": quota.clone(), "effective": quota.clone(),
+        "running": {"type": "integer"}, "queued": {"type": "integer"}, "result_bytes": {"type": "integer"}}}));
+    schemas.insert("MeView".into(), json!({"type": "object", "properties": {
+        "name": {"type": "string"}, "admin": {"type": "boolean"}, "authenticated": {"type": "boolean"}, "effective": quota,
+        "running": {"type": "integer"}, "queued": {"type": "integer"}, "result_bytes": {"type": "integer"}}}));
+    schemas.insert("SweepRequest".into(), json!({"type": "object", "required": ["scene"], "properties": {
+        "scene": {"type": "string", "description": "Base scene, TOML or JSON text"},
+        "format": {"type": "string", "enum": ["toml", "json"]}, "name": {"type": "string"},
+        "overrides": {"type": "array", "items": {"type": "string"}, "description": "key=value at every point"},
+        "grid": {"type": "array", "items": {"type": "object", "properties": {"key": {"type": "string"}, "values": {"type": "array", "items": {}}}},
+                 "description": "Every combination; the first axis varies slowest"},
+        "points": {"type": "array", "items": {"type": "object", "additionalProperties": {}}, "description": "Or explicit points: key path to value"},
+        "priority": {"type": "integer"}, "reuse": {"type": "boolean"}}}));
+    schemas.insert("SweepView".into(), json!({"type": "object", "properties": {
+        "id": {"type": "string"}, "name": {"type": "string"}, "owner": {"type": "string"}, "created_at": {"type": "string"},
+        "keys": {"type": "array", "items": {"type": "string"}},
+        "points": {"type": "array", "items": {"type": "object", "properties": {
+            "index": {"type": "integer"}, "values": {"type": "object"}, "job_id": {"type": "string"},
+            "state": {"$ref": "#/components/schemas/JobState"}, "reused_from": {"type": "string", "nullable": true},
+            "error": {"type": "string", "nullable": true},
+            "figures": {"type": "object", "properties": {"wall_time_s": {"type": "number", "nullable": true},
+                "particle_steps_per_second": {"type": "number", "nullable": true}, "max_speed_m_s": {"type": "number", "nullable": true},
+                "runout_m": {"type": "number", "nullable": true}, "particles": {"type": "integer", "nullable": true}}}}}},
+        "counts": {"type": "object", "additionalProperties": {"type": "integer"}}, "done": {"type": "boolean"}}}));
+    let components = doc["components"].as_object_mut().expect("components");
+    components.insert("securitySchemes".into(), json!({"bearer": {"type": "http", "scheme": "bearer",
+        "description": "A token from `grainflow-server admin user add`; `?token=` is accepted too (browser websockets). \
+                        Not needed on a loopback server with no users."}}));
+    doc["security"] = json!([{"bearer": []}]);
 }

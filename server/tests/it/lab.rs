@@ -81,6 +81,12 @@ async fn tokens_and_isolation(backend: Backend) {
     assert_eq!(anon_submit.status(), 401);
     assert_eq!(get_as(&server, "gf_wrong", "/jobs").await.status(), 401);
     assert_eq!(server.client.get(server.url("/health")).send().await.unwrap().status(), 200);
+    let doc: serde_json::Value =
+        server.client.get(server.url("/openapi.json")).send().await.unwrap().json().await.unwrap();
+    for path in ["/sweeps", "/sweeps/{id}", "/me", "/admin/users", "/admin/users/{name}/quota"] {
+        assert!(doc["paths"][path].is_object(), "openapi covers {path}");
+    }
+    assert!(doc["components"]["securitySchemes"]["bearer"].is_object());
 
     let response = submit_as(&server, &alice, "", &overrides(0.02)).await;
     assert_eq!(response.status(), 201);

@@ -11,7 +11,9 @@ pub mod stream;
 pub use error::{ErrorBody, ErrorDetail};
 pub use frame::{FrameData, FrameError, FrameView, decode_frame, encode_frame};
 pub use job::{FileEntry, JobLinks, JobList, JobProgress, JobState, JobView, ResultsView, ValidateResponse};
-pub use lab::{AttemptView, MeView, QuotaView, SweepAxis, SweepFigures, SweepPointView, SweepRequest, SweepView, UserView};
+pub use lab::{
+    AttemptView, MeView, QuotaView, SweepAxis, SweepFigures, SweepPointView, SweepRequest, SweepView, UserView,
+};
 pub use stream::{StreamMessage, StreamProgress};
 
 /// The path prefix of every route of this API version.

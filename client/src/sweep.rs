@@ -67,7 +67,8 @@ fn read<T: serde::de::DeserializeOwned>(response: reqwest::blocking::Response) -
         Ok(body) => {
             let mut message = format!("{status}: {}: {}", body.error.code, body.error.message);
             if !body.error.details.is_null() {
-                message.push_str(&format!("\n{}", serde_json::to_string_pretty(&body.error.details).unwrap_or_default()));
+                message
+                    .push_str(&format!("\n{}", serde_json::to_string_pretty(&body.error.details).unwrap_or_default()));
             }
             Err(message)
         }
@@ -89,7 +90,9 @@ pub fn table(view: &SweepView) -> String {
     for p in &view.points {
         let mut row = vec![p.index.to_string()];
         for key in &view.keys {
-            row.push(p.values.get(key).map_or_else(|| "-".to_string(), |v| v.to_string().trim_matches('"').to_string()));
+            row.push(
+                p.values.get(key).map_or_else(|| "-".to_string(), |v| v.to_string().trim_matches('"').to_string()),
+            );
         }
         let state = match &p.reused_from {
             Some(_) => format!("{} (reused)", p.state),
@@ -165,7 +168,8 @@ pub fn run(args: SweepArgs) -> ExitCode {
             } else {
                 print!("{}", table(&view));
             }
-            let failed = view.points.iter().any(|p| p.state.is_terminal() && p.state != grainflow_api::JobState::Succeeded);
+            let failed =
+                view.points.iter().any(|p| p.state.is_terminal() && p.state != grainflow_api::JobState::Succeeded);
             if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
         }
         Err(message) => {

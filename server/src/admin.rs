@@ -139,7 +139,9 @@ async fn run_on(store: &Store, config: &Config, command: AdminCommand) -> Result
                 let tokens = store.tokens_of(&user.name).await.map_err(db)?;
                 let tokens: Vec<String> = tokens
                     .iter()
-                    .map(|(prefix, _, revoked)| format!("{prefix}…{}", if revoked.is_some() { " (revoked)" } else { "" }))
+                    .map(|(prefix, _, revoked)| {
+                        format!("{prefix}…{}", if revoked.is_some() { " (revoked)" } else { "" })
+                    })
                     .collect();
                 println!(
                     "{:<20} {:<6} {:>8} {:>8} {:>14} {}",

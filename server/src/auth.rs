@@ -105,7 +105,10 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
     if path.ends_with("/health") || path.ends_with("/openapi.json") {
         return next.run(request).await;
     }
-    let caller = match request_token(&request) {
+    let token = request_token(&request);
+    // The rate-limit bucket: one per token (the open local server shares one).
+    let bucket = token.as_deref().map_or_else(|| "open".to_string(), token_hash);
+    let caller = match token {
         Some(token) => match state.store.user_by_token(&token_hash(&token)).await {
             Ok(Some(user)) => Caller { name: user.name, admin: user.is_admin, authenticated: true },
             Ok(None) => return unauthorized("the token is invalid or has been revoked"),
@@ -125,32 +128,33 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
     if path.contains("/admin/") && !caller.admin {
         return ApiError::new(StatusCode::FORBIDDEN, "forbidden", "this endpoint is for admins").into_response();
     }
-    if request.method() == Method::POST && (path.ends_with("/jobs") || path.ends_with("/sweeps")) {
-        if let Err(retry_after_s) = state.limiter.check(&caller.name) {
-            let limiter = &state.limiter;
-            let mut response = ApiError::new(
-                StatusCode::TOO_MANY_REQUESTS,
-                "rate_limited",
-                format!(
-                    "too many submissions: at most {} in a burst and {}/s sustained per token; retry in {:.1} s",
-                    limiter.burst, limiter.rate_per_s, retry_after_s
-                ),
-            )
-            .with_details(serde_json::json!({"burst": limiter.burst, "rate_per_s": limiter.rate_per_s,
-                "retry_after_s": retry_after_s}))
-            .into_response();
-            let secs = retry_after_s.ceil().max(1.0) as u64;
-            if let Ok(value) = HeaderValue::from_str(&secs.to_string()) {
-                response.headers_mut().insert(header::RETRY_AFTER, value);
-            }
-            return response;
+    if request.method() == Method::POST
+        && (path.ends_with("/jobs") || path.ends_with("/sweeps"))
+        && let Err(retry_after_s) = state.limiter.check(&bucket)
+    {
+        let limiter = &state.limiter;
+        let mut response = ApiError::new(
+            StatusCode::TOO_MANY_REQUESTS,
+            "rate_limited",
+            format!(
+                "too many submissions: at most {} in a burst and {}/s sustained per token; retry in {:.1} s",
+                limiter.burst, limiter.rate_per_s, retry_after_s
+            ),
+        )
+        .with_details(serde_json::json!({"burst": limiter.burst, "rate_per_s": limiter.rate_per_s,
+            "retry_after_s": retry_after_s}))
+        .into_response();
+        let secs = retry_after_s.ceil().max(1.0) as u64;
+        if let Ok(value) = HeaderValue::from_str(&secs.to_string()) {
+            response.headers_mut().insert(header::RETRY_AFTER, value);
         }
+        return response;
     }
     request.extensions_mut().insert(caller);
     next.run(request).await
 }
 
-/// A token bucket per caller: `burst` submissions at once, refilled at `rate_per_s`.
+/// A token bucket per API token: `burst` submissions at once, refilled at `rate_per_s`.
 #[derive(Debug)]
 pub struct RateLimiter {
     pub rate_per_s: f64,

@@ -32,7 +32,9 @@ fn quota_error(status: StatusCode, quota: &str, what: &str, limit: i64, current:
     ApiError::new(
         status,
         "quota_exceeded",
-        format!("quota exceeded: {what}: limit {limit}, current {current}, this submission {requested}; nothing was queued"),
+        format!(
+            "quota exceeded: {what}: limit {limit}, current {current}, this submission {requested}; nothing was queued"
+        ),
     )
     .with_details(serde_json::json!({"quota": quota, "limit": limit, "current": current, "requested": requested}))
 }
@@ -63,7 +65,14 @@ pub async fn check_job(state: &AppState, caller: &Caller, estimate: &Estimate) -
     let quota = effective_quota(state, user.as_ref());
     let limit = quota.max_particles.unwrap_or(i64::MAX);
     if particles as i64 > limit {
-        return Err(quota_error(StatusCode::FORBIDDEN, "max_particles", "particles per job", limit, 0, particles as i64));
+        return Err(quota_error(
+            StatusCode::FORBIDDEN,
+            "max_particles",
+            "particles per job",
+            limit,
+            0,
+            particles as i64,
+        ));
     }
     let steps = estimate.particle_steps.min(i64::MAX as u64) as i64;
     let limit = quota.max_particle_steps.unwrap_or(i64::MAX);
@@ -90,7 +99,14 @@ pub async fn check_usage(state: &AppState, caller: &Caller, new_jobs: i64) -> Re
     let usage = state.store.usage(&caller.name).await?;
     let limit = quota.max_queued.unwrap_or(i64::MAX);
     if usage.queued + new_jobs > limit {
-        return Err(quota_error(StatusCode::TOO_MANY_REQUESTS, "max_queued", "queued jobs", limit, usage.queued, new_jobs));
+        return Err(quota_error(
+            StatusCode::TOO_MANY_REQUESTS,
+            "max_queued",
+            "queued jobs",
+            limit,
+            usage.queued,
+            new_jobs,
+        ));
     }
     let limit = quota.max_result_bytes.unwrap_or(i64::MAX);
     if usage.result_bytes >= limit {
@@ -151,17 +167,28 @@ pub async fn create_job(
         None
     };
     state.store.insert_with(&job, &extras).await?;
-    match earlier {
+    let reused = match earlier {
         Some(from) => {
             let source = job_dir(state, &from.id);
             let target = job_dir(state, &job.id);
             let target_text = target.display().to_string();
-            tokio::task::spawn_blocking(move || link_tree(&source, &target))
-                .await
-                .map_err(ApiError::internal)??;
-            state.store.mark_reused(&job.id, &from, now_ms(), &target_text).await?;
+            match tokio::task::spawn_blocking(move || link_tree(&source, &target)).await {
+                Ok(Ok(())) => {
+                    state.store.mark_reused(&job.id, &from, now_ms(), &target_text).await?;
+                    true
+                }
+                // The earlier files are gone (deleted meanwhile): run the job instead.
+                Ok(Err(e)) => {
+                    tracing::warn!(job = %job.id, from = %from.id, "cannot reuse: {e}; the job runs");
+                    false
+                }
+                Err(e) => return Err(ApiError::internal(e)),
+            }
         }
-        None => state.wake.notify_one(),
+        None => false,
+    };
+    if !reused {
+        state.wake.notify_one();
     }
     state.store.get(&job.id).await?.ok_or_else(|| ApiError::internal("inserted job vanished"))
 }

@@ -185,11 +185,14 @@ fn add_lab(doc: &mut Value) {
                 "requestBody": {"content": {"application/json": {"schema": {"$ref": "#/components/schemas/Quota"}}}},
                 "responses": {"200": json_response("The user", "UserView"), "404": error_response("No such user")}}
     }));
-    paths.insert("/admin/users/{name}/tokens".into(), json!({
-        "post": {"summary": "A new token for a user, shown once (admins)",
-                 "parameters": [{"name": "name", "in": "path", "required": true, "schema": {"type": "string"}}],
-                 "responses": {"201": {"description": "name, token"}, "404": error_response("No such user")}}
-    }));
+    paths.insert(
+        "/admin/users/{name}/tokens".into(),
+        json!({
+            "post": {"summary": "A new token for a user, shown once (admins)",
+                     "parameters": [{"name": "name", "in": "path", "required": true, "schema": {"type": "string"}}],
+                     "responses": {"201": {"description": "name, token"}, "404": error_response("No such user")}}
+        }),
+    );
     let quota = json!({"type": "object", "properties": {
         "max_running": {"type": "integer", "nullable": true}, "max_queued": {"type": "integer", "nullable": true},
         "max_particles": {"type": "integer", "nullable": true}, "max_particle_steps": {"type": "integer", "nullable": true},
@@ -206,10 +209,13 @@ fn add_lab(doc: &mut Value) {
         "ended_at": {"type": "string", "format": "date-time", "nullable": true},
         "outcome": {"type": "string", "enum": ["running", "succeeded", "failed", "cancelled", "requeued", "lost"]}}}));
     schemas.insert("Quota".into(), quota.clone());
-    schemas.insert("UserView".into(), json!({"type": "object", "properties": {
+    schemas.insert(
+        "UserView".into(),
+        json!({"type": "object", "properties": {
         "name": {"type": "string"}, "admin": {"type": "boolean"}, "created_at": {"type": "string"},
         "overrides": quota.clone(), "effective": quota.clone(),
-        "running": {"type": "integer"}, "queued": {"type": "integer"}, "result_bytes": {"type": "integer"}}}));
+        "running": {"type": "integer"}, "queued": {"type": "integer"}, "result_bytes": {"type": "integer"}}}),
+    );
     schemas.insert("MeView".into(), json!({"type": "object", "properties": {
         "name": {"type": "string"}, "admin": {"type": "boolean"}, "authenticated": {"type": "boolean"}, "effective": quota,
         "running": {"type": "integer"}, "queued": {"type": "integer"}, "result_bytes": {"type": "integer"}}}));

@@ -59,7 +59,9 @@ async fn submit(
     let reuse = query.reuse.unwrap_or(false) || matches!(header_value("x-grainflow-reuse"), Some("true" | "1"));
     let priority = match (query.priority, header_value("x-grainflow-priority")) {
         (Some(p), _) => p,
-        (None, Some(text)) => text.parse().map_err(|_| ApiError::bad_request("x-grainflow-priority must be an integer"))?,
+        (None, Some(text)) => {
+            text.parse().map_err(|_| ApiError::bad_request("x-grainflow-priority must be an integer"))?
+        }
         (None, None) => 0,
     };
     let estimate = crate::lab::estimate(&scene).await?;

@@ -23,7 +23,10 @@ pub fn app(state: AppState) -> Router {
         .merge(crate::admin::router())
         .merge(meta::router());
     Router::new()
-        .nest(grainflow_api::API_PREFIX, api.layer(axum::middleware::from_fn_with_state(state.clone(), crate::auth::authenticate)))
+        .nest(
+            grainflow_api::API_PREFIX,
+            api.layer(axum::middleware::from_fn_with_state(state.clone(), crate::auth::authenticate)),
+        )
         .fallback(meta::not_found)
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .layer(TraceLayer::new_for_http())
@@ -32,8 +35,5 @@ pub fn app(state: AppState) -> Router {
 
 /// The router of a `--role worker` process: `/api/v1/health` only (for health checks).
 pub fn health_only(state: AppState) -> Router {
-    Router::new()
-        .nest(grainflow_api::API_PREFIX, meta::router())
-        .fallback(meta::not_found)
-        .with_state(state)
+    Router::new().nest(grainflow_api::API_PREFIX, meta::router()).fallback(meta::not_found).with_state(state)
 }

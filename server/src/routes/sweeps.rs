@@ -182,7 +182,10 @@ async fn show(
 }
 
 /// The caller's sweeps (an admin's: everyone's), newest first, with counts but no points.
-async fn list(State(state): State<AppState>, Extension(caller): Extension<Caller>) -> Result<Json<Vec<SweepView>>, ApiError> {
+async fn list(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+) -> Result<Json<Vec<SweepView>>, ApiError> {
     let mut out = Vec::new();
     for sweep in state.store.sweeps_of(caller.owner_filter()).await? {
         let jobs = state.store.sweep_jobs(&sweep.id).await?;
@@ -257,5 +260,5 @@ fn runout(dir: &std::path::Path) -> Option<f64> {
     let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
     let header = lines.next()?;
     let column = header.split(',').position(|c| c.trim() == "front_x_m")?;
-    lines.last()?.split(',').nth(column)?.trim().parse().ok()
+    lines.next_back()?.split(',').nth(column)?.trim().parse().ok()
 }

@@ -236,6 +236,10 @@ async fn fair_share_claiming(backend: Backend) {
         submitted_at_ms: at,
         max_attempts: 3,
     };
+    // Users, so the running-jobs quota applies (jobs of non-users, the open server's, have none).
+    for name in ["alice", "bob"] {
+        store.add_user(name, false, 0).await.unwrap();
+    }
     for n in 0..200 {
         let priority = if n == 150 { 5 } else { 0 };
         let extras = JobExtras { priority, ..Default::default() };
@@ -342,9 +346,51 @@ async fn reuse_hit_and_miss(backend: Backend) {
     assert_eq!(again.reused_from, None);
     assert_ne!(again.state, JobState::Succeeded);
     wait_done(&server, &alice, &again.id).await;
+
+    // Stored result bytes: over the limit, the next submission is refused.
+    let store = Store::connect(&db.url).await.unwrap();
+    let mut row = store.user("alice").await.unwrap().unwrap();
+    row.max_result_bytes = Some(1);
+    assert!(store.set_quota("alice", &row).await.unwrap());
+    store.close().await;
+    let refused = submit_as(&server, &alice, "", &overrides(0.02)).await;
+    assert_eq!(refused.status(), 429);
+    let message = error_of(refused).await.error.message;
+    assert!(message.contains("stored result bytes") && message.contains("limit 1, current"), "{message}");
     server.stop().await;
 }
 on_both_backends!(reuse_hit_and_miss);
+
+#[tokio::test]
+async fn admin_commands_print_token_once() {
+    let data = crate::common::TempDir::new();
+    let admin = |args: &[&str]| {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_grainflow-server"))
+            .env("GRAINFLOW_DATA_DIR", data.path())
+            .env_remove("DATABASE_URL")
+            .arg("admin")
+            .args(args)
+            .output()
+            .unwrap();
+        (output.status.success(), String::from_utf8_lossy(&output.stdout).trim().to_string())
+    };
+    let (ok, token) = admin(&["user", "add", "alice"]);
+    assert!(ok);
+    assert!(token.starts_with("gf_") && token.len() == 67, "stdout is the token alone: {token}");
+    assert!(!admin(&["user", "add", "alice"]).0, "a user is added once");
+    let (ok, list) = admin(&["user", "list"]);
+    assert!(ok && list.contains("alice") && list.contains(&token[..11]) && !list.contains(&token), "{list}");
+    let (ok, _) = admin(&["user", "set-quota", "alice", "--max-queued", "7"]);
+    assert!(ok);
+    let (ok, out) = admin(&["token", "revoke", &token[..11]]);
+    assert!(ok && out.contains("revoked 1"), "{out}");
+    let url = format!("sqlite://{}", data.path().join("grainflow.db").display());
+    let store = Store::connect(&url).await.unwrap();
+    let hash = grainflow_server::auth::token_hash(&token);
+    assert!(store.user_by_token(&hash).await.unwrap().is_none(), "revoked");
+    assert_eq!(store.user("alice").await.unwrap().unwrap().max_queued, Some(7));
+    store.close().await;
+}
 
 async fn six_point_sweep(backend: Backend) {
     let Some(db) = TestDb::new(backend).await else {

@@ -2,12 +2,14 @@
 //! and its clients: job views and lists, error bodies, websocket messages and the binary
 //! snapshot frame layout.
 
+pub mod cases;
 pub mod error;
 pub mod frame;
 pub mod job;
 pub mod stream;
 
-pub use error::{ErrorBody, ErrorDetail};
+pub use cases::{CaseInfo, CaseList};
+pub use error::{ErrorBody, ErrorDetail, ValidationIssue};
 pub use frame::{FrameData, FrameError, FrameView, decode_frame, encode_frame};
 pub use job::{FileEntry, JobLinks, JobList, JobProgress, JobState, JobView, ResultsView, ValidateResponse};
 pub use stream::{StreamMessage, StreamProgress};

@@ -1,14 +1,19 @@
-//! `grainflow`: run, validate and estimate scenes locally.
+//! `grainflow`: run, validate and estimate scenes locally, or submit and follow them on a server.
 
 mod local;
+mod remote;
 
 use clap::{Parser, Subcommand};
+use grainflow_api::JobState;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(name = "grainflow", version, about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)")]
 struct Cli {
+    /// The grainflow server (for submit, list, status, watch, cancel, download).
+    #[arg(long, global = true, env = "GRAINFLOW_SERVER", default_value = "http://127.0.0.1:8080")]
+    server: String,
     #[command(subcommand)]
     command: Command,
 }
@@ -52,15 +57,102 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Submit a scene to the server and print the job id.
+    Submit {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Follow the job until it finishes (exit code as for `watch`).
+        #[arg(long)]
+        watch: bool,
+        /// Who submits (default: $USER).
+        #[arg(long, env = "GRAINFLOW_OWNER")]
+        owner: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the server's jobs, newest first.
+    List {
+        /// Only jobs in this state (queued, running, cancelling, succeeded, failed, cancelled).
+        #[arg(long)]
+        state: Option<JobState>,
+        /// At most this many jobs.
+        #[arg(long, default_value_t = 50)]
+        limit: u32,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Show one job.
+    Status {
+        id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Follow a job live until it finishes; exit code 0 succeeded, 1 failed, 130 cancelled.
+    Watch {
+        id: String,
+        /// Print every stream message as one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Cancel a queued or running job.
+    Cancel {
+        id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Download a job's results and unpack them into DIR/ID/.
+    Download {
+        id: String,
+        /// Directory to unpack into.
+        #[arg(long, default_value = ".")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn server(cli_server: &str) -> Result<remote::Server, remote::CliError> {
+    remote::Server::new(cli_server, std::env::var("GRAINFLOW_TOKEN").ok())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let address = cli.server;
     match cli.command {
         Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)
+        }
+        Command::Submit { scene, set, watch, owner, json } => remote::block_on(async {
+            let s = server(&address)?;
+            let owner = owner.or_else(|| std::env::var("USER").ok());
+            let args = remote::submit::SubmitArgs { scene: &scene, set: &set, owner: owner.as_deref(), json };
+            if !watch {
+                return remote::submit::run(&s, &args).await;
+            }
+            let job = remote::submit::submit(&s, &args).await?;
+            if !json {
+                println!("{}", job.id);
+            }
+            let done = remote::watch::watch(&s, &job.id, json).await?;
+            Ok(remote::watch::report(&done, json))
+        }),
+        Command::List { state, limit, json } => {
+            remote::block_on(async { remote::list::run(&server(&address)?, state, limit, json).await })
+        }
+        Command::Status { id, json } => {
+            remote::block_on(async { remote::status::run(&server(&address)?, &id, json).await })
+        }
+        Command::Watch { id, json } => {
+            remote::block_on(async { remote::watch::run(&server(&address)?, &id, json).await })
+        }
+        Command::Cancel { id, json } => {
+            remote::block_on(async { remote::cancel::run(&server(&address)?, &id, json).await })
+        }
+        Command::Download { id, out, json } => {
+            remote::block_on(async { remote::download::run(&server(&address)?, &id, &out, json).await })
         }
     }
 }

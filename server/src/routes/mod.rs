@@ -1,5 +1,6 @@
 //! The HTTP API under `/api/v1`: one router per resource, merged.
 
+mod dashboard;
 mod jobs;
 mod meta;
 mod results;
@@ -18,9 +19,11 @@ pub fn app(state: AppState) -> Router {
         .merge(stream::router())
         .merge(results::router())
         .merge(scenes::router())
-        .merge(meta::router());
+        .merge(meta::router())
+        .merge(dashboard::api_router());
     Router::new()
         .nest(grainflow_api::API_PREFIX, api)
+        .merge(dashboard::router())
         .fallback(meta::not_found)
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .layer(TraceLayer::new_for_http())

@@ -1,0 +1,218 @@
+//! The dashboard in real headless Chromium (Debian's `chromium` + `chromium-driver`):
+//! submit from the submit page, follow the job to `succeeded` in the list, see particles
+//! on the canvas and a probe plot, cancel a long job, follow the download link.
+//! Screenshots go to `target/browser/`.
+
+mod common;
+
+use common::webdriver::{Browser, browser_binaries};
+use common::{TempDir, TestServer};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+fn screenshots() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../target/browser"))
+}
+
+/// Counts canvas pixels that differ from its background colour.
+const PAINTED: &str = r#"
+    const c = document.getElementById('particles');
+    if (!c || !c.dataset.drawnParticles) return 0;
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) {
+        if (Math.abs(d[i] - 251) + Math.abs(d[i + 1] - 251) + Math.abs(d[i + 2] - 253) > 30) n++;
+    }
+    return n;
+"#;
+
+/// On the submit page: loads a case, types overrides, checks, submits; returns the job id.
+async fn submit_from_page(browser: &Browser, base: &str, overrides: &str) -> String {
+    browser.goto(&format!("{base}/#/submit")).await;
+    browser.wait_find("#case-select option[value=column_collapse]", Duration::from_secs(10)).await;
+    let option = browser.find("#case-select option[value=column_collapse]").await;
+    browser.click(&option).await;
+    browser
+        .wait_until(
+            "return document.getElementById('scene-text').value.includes('name = \"column_collapse\"')",
+            Duration::from_secs(10),
+            "the case text in the editor",
+        )
+        .await;
+    let field = browser.find("#overrides").await;
+    browser.send_keys(&field, overrides).await;
+    browser.click(&browser.find("#validate-button").await).await;
+    browser
+        .wait_until(
+            "const t = document.querySelector('#estimate table'); return !!t && t.innerText.includes('particle-steps')",
+            Duration::from_secs(20),
+            "the cost estimate",
+        )
+        .await;
+    browser.click(&browser.find("#submit-button").await).await;
+    browser.wait_until("return location.hash.startsWith('#/jobs/')", Duration::from_secs(20), "the job page").await;
+    let hash = browser.execute("return location.hash", vec![]).await;
+    hash.as_str().unwrap().trim_start_matches("#/jobs/").to_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_in_headless_chromium() {
+    let Some((chromium, driver)) = browser_binaries() else {
+        if std::env::var_os("CI").is_some() {
+            panic!("chromium / chromedriver not installed under CI (apt-get install chromium chromium-driver)");
+        }
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "\n*** SKIPPED: browser test: /usr/bin/chromium or /usr/bin/chromedriver missing \
+             (apt-get install chromium chromium-driver) ***\n"
+        );
+        return;
+    };
+    let server = TestServer::start().await;
+    let base = server.base.clone();
+    let downloads = TempDir::new("browser-downloads");
+    let browser = Browser::start(&chromium, &driver, downloads.path()).await;
+    let shots = screenshots();
+
+    // Validation errors appear next to their line.
+    browser.goto(&format!("{base}/#/submit")).await;
+    let editor = browser.wait_find("#scene-text", Duration::from_secs(10)).await;
+    browser.send_keys(&editor, "name = \"x\"\n[numerics]\ncourant = 7\n").await;
+    browser.click(&browser.find("#validate-button").await).await;
+    browser
+        .wait_until(
+            "const li = document.querySelector('#annotated li.bad[data-line=\"3\"]'); \
+             return !!li && li.innerText.includes('numerics.courant')",
+            Duration::from_secs(20),
+            "the error marked at line 3",
+        )
+        .await;
+    browser.screenshot(&shots.join("submit-errors.png")).await;
+
+    // A small job from the submit page, to `succeeded`.
+    let id = submit_from_page(
+        &browser,
+        &base,
+        "time.end_s=0.05\nnumerics.particle_spacing_m=0.005\noutput.snapshot_interval_s=0.01",
+    )
+    .await;
+    assert_eq!(id.len(), 36, "job id from the URL: {id}");
+    browser
+        .wait_until(
+            "return document.querySelector('#job-state [data-state=succeeded]') !== null",
+            Duration::from_secs(180),
+            "the job to succeed",
+        )
+        .await;
+    browser
+        .wait_until(
+            "const p = document.querySelector('#probe-plots figure[data-probe=front] polyline'); \
+             return !!p && p.getAttribute('points').split(' ').length > 3",
+            Duration::from_secs(30),
+            "the front position plot",
+        )
+        .await;
+    browser
+        .wait_until(
+            "return document.querySelector('#manifest table[aria-label=Cost]') !== null",
+            Duration::from_secs(10),
+            "the manifest's cost figures",
+        )
+        .await;
+    browser.wait_until(&format!("return ((() => {{ {PAINTED} }})()) > 50"), Duration::from_secs(30), "particles drawn").await;
+    let painted = browser.execute(PAINTED, vec![]).await;
+    assert!(painted.as_u64().unwrap() > 50, "non-blank canvas: {painted}");
+    browser.screenshot(&shots.join("job-succeeded.png")).await;
+    if std::env::var_os("GRAINFLOW_UPDATE_DOCS_SCREENSHOT").is_some() {
+        browser.screenshot(&PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/dashboard.png"))).await;
+    }
+
+    // The download link serves the archive: fetched by the page, and followed by a click.
+    let fetched = browser
+        .execute_async(
+            "const done = arguments[arguments.length - 1]; \
+             const a = document.getElementById('download-link'); \
+             fetch(a.href).then(async r => done({status: r.status, type: r.headers.get('content-type'), \
+             size: (await r.arrayBuffer()).byteLength})).catch(e => done({error: String(e)}));",
+        )
+        .await;
+    assert_eq!(fetched["status"], json!(200), "{fetched}");
+    assert_eq!(fetched["type"], json!("application/x-tar"), "{fetched}");
+    assert!(fetched["size"].as_u64().unwrap() > 10_000, "{fetched}");
+    browser.click(&browser.find("#download-link").await).await;
+    let tar = downloads.path().join(format!("{id}.tar"));
+    let start = Instant::now();
+    while !(tar.is_file() && std::fs::metadata(&tar).map(|m| m.len()).unwrap_or(0) > 10_000) {
+        assert!(start.elapsed() < Duration::from_secs(30), "the clicked download did not arrive at {}", tar.display());
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+
+    // The list shows it, succeeded, with its throughput.
+    browser.goto(&format!("{base}/#/")).await;
+    browser
+        .wait_until(
+            &format!(
+                "const r = document.querySelector('tr[data-job-id=\"{id}\"]'); \
+                 return !!r && r.dataset.state === 'succeeded' && !r.querySelector('td.perf').innerText.includes('–')"
+            ),
+            Duration::from_secs(20),
+            "the job succeeded in the list",
+        )
+        .await;
+
+    // A long job: live particles from the websocket, then cancel it.
+    let long = submit_from_page(&browser, &base, "time.end_s=5\nnumerics.particle_spacing_m=0.005").await;
+    browser
+        .wait_until(
+            "return document.querySelector('#job-state [data-state=running]') !== null",
+            Duration::from_secs(60),
+            "the long job to run",
+        )
+        .await;
+    browser
+        .wait_until(
+            &format!(
+                "return ((() => {{ {PAINTED} }})()) > 50 && \
+                 !document.getElementById('frame-time').innerText.includes('stored snapshot')"
+            ),
+            Duration::from_secs(60),
+            "live particles",
+        )
+        .await;
+    browser.screenshot(&shots.join("job-live.png")).await;
+    browser.click(&browser.find("#cancel-button").await).await;
+    browser
+        .wait_until(
+            "return document.querySelector('#job-state [data-state=cancelled]') !== null",
+            Duration::from_secs(60),
+            "the long job to be cancelled",
+        )
+        .await;
+
+    // The list, filtered and unfiltered.
+    browser.goto(&format!("{base}/#/")).await;
+    browser
+        .wait_until(
+            &format!(
+                "const r = document.querySelector('tr[data-job-id=\"{long}\"]'); return !!r && r.dataset.state === 'cancelled'"
+            ),
+            Duration::from_secs(20),
+            "the cancelled job in the list",
+        )
+        .await;
+    browser.screenshot(&shots.join("list.png")).await;
+    browser.goto(&format!("{base}/#/?state=cancelled")).await;
+    browser
+        .wait_until(
+            &format!(
+                "const rows = [...document.querySelectorAll('#job-rows tr[data-job-id]')]; \
+                 return rows.length === 1 && rows[0].dataset.jobId === '{long}'"
+            ),
+            Duration::from_secs(20),
+            "the state filter",
+        )
+        .await;
+    browser.quit().await;
+}

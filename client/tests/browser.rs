@@ -33,9 +33,11 @@ async fn submit_from_page(browser: &Browser, base: &str, overrides: &str) -> Str
     browser.wait_find("#case-select option[value=column_collapse]", Duration::from_secs(10)).await;
     let option = browser.find("#case-select option[value=column_collapse]").await;
     browser.click(&option).await;
+    // Selecting the case already chosen fires no change: load it explicitly.
+    browser.click(&browser.find("#load-case").await).await;
     browser
         .wait_until(
-            "return document.getElementById('scene-text').value.includes('name = \"column_collapse\"')",
+            "return document.getElementById('scene-text').value.includes('courant = 0.25')",
             Duration::from_secs(10),
             "the case text in the editor",
         )
@@ -78,15 +80,32 @@ async fn dashboard_in_headless_chromium() {
 
     // Validation errors appear next to their line.
     browser.goto(&format!("{base}/#/submit")).await;
-    let editor = browser.wait_find("#scene-text", Duration::from_secs(10)).await;
-    browser.send_keys(&editor, "name = \"x\"\n[numerics]\ncourant = 7\n").await;
+    browser.wait_find("#case-select option[value=column_collapse]", Duration::from_secs(10)).await;
+    browser.click(&browser.find("#case-select option[value=column_collapse]").await).await;
+    browser
+        .wait_until(
+            "return document.getElementById('scene-text').value.includes('courant = 0.25')",
+            Duration::from_secs(10),
+            "the case text in the editor",
+        )
+        .await;
+    let line =
+        std::fs::read_to_string(common::SCENE).unwrap().lines().position(|l| l.starts_with("courant")).unwrap() + 1;
+    browser
+        .execute(
+            "const t = document.getElementById('scene-text'); t.value = t.value.replace('courant = 0.25', 'courant = 7');",
+            vec![],
+        )
+        .await;
     browser.click(&browser.find("#validate-button").await).await;
     browser
         .wait_until(
-            "const li = document.querySelector('#annotated li.bad[data-line=\"3\"]'); \
-             return !!li && li.innerText.includes('numerics.courant')",
+            &format!(
+                "const li = document.querySelector('#annotated li.bad[data-line=\"{line}\"]'); \
+                 return !!li && li.innerText.includes('numerics.courant')"
+            ),
             Duration::from_secs(20),
-            "the error marked at line 3",
+            "the error marked at the courant line",
         )
         .await;
     browser.screenshot(&shots.join("submit-errors.png")).await;
@@ -121,7 +140,9 @@ async fn dashboard_in_headless_chromium() {
             "the manifest's cost figures",
         )
         .await;
-    browser.wait_until(&format!("return ((() => {{ {PAINTED} }})()) > 50"), Duration::from_secs(30), "particles drawn").await;
+    browser
+        .wait_until(&format!("return ((() => {{ {PAINTED} }})()) > 50"), Duration::from_secs(30), "particles drawn")
+        .await;
     let painted = browser.execute(PAINTED, vec![]).await;
     assert!(painted.as_u64().unwrap() > 50, "non-blank canvas: {painted}");
     browser.screenshot(&shots.join("job-succeeded.png")).await;
@@ -183,6 +204,16 @@ async fn dashboard_in_headless_chromium() {
         .await;
     browser.screenshot(&shots.join("job-live.png")).await;
     browser.click(&browser.find("#cancel-button").await).await;
+    let start = Instant::now();
+    loop {
+        let job: serde_json::Value =
+            reqwest::get(format!("{base}/api/v1/jobs/{long}")).await.unwrap().json().await.unwrap();
+        if job["state"] == json!("cancelled") {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "the server did not cancel the job: {job}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     browser
         .wait_until(
             "return document.querySelector('#job-state [data-state=cancelled]') !== null",

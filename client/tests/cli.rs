@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{SCENE, TestServer, TempDir, grainflow, grainflow_with, quick};
+use common::{SCENE, TempDir, TestServer, grainflow, grainflow_with, quick};
 use grainflow_api::{JobList, JobState, JobView};
 
 fn args<'a>(head: &[&'a str], tail: &'a [String]) -> Vec<&'a str> {
@@ -128,9 +128,10 @@ async fn watch_retries_then_reports_a_lost_server() {
     let out = grainflow(&server.base, &args(&["submit", SCENE], &quick(5.0))).await;
     let id = out.stdout.trim().to_string();
     let base = server.base.clone();
-    let watcher = tokio::spawn(async move {
-        grainflow_with(&base, &["watch", &id], &[("GRAINFLOW_RETRY_BASE_MS", "100")]).await
-    });
+    let watcher =
+        tokio::spawn(
+            async move { grainflow_with(&base, &["watch", &id], &[("GRAINFLOW_RETRY_BASE_MS", "100")]).await },
+        );
     tokio::time::sleep(std::time::Duration::from_millis(1500)).await;
     server.stop().await;
     let out = watcher.await.unwrap();

@@ -257,14 +257,20 @@ function drawFrame(canvas, bar, frame, key, timeLabel, note) {
   const ctx = canvas.getContext('2d');
   const W = canvas.width, H = canvas.height;
   ctx.fillStyle = '#fbfbfd'; ctx.fillRect(0, 0, W, H);
+  // View: the material with a margin, only ever growing for this canvas, so the
+  // picture does not jump; the walls are drawn where they fall inside it.
   let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
   for (let i = 0; i < frame.n; i++) {
-    if (frame.kinds[i] === 2) continue;
+    if (frame.kinds[i] !== 0) continue;
     const x = frame.xy[2 * i], y = frame.xy[2 * i + 1];
     if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
   }
-  if (!(x1 > x0)) { x1 = x0 + 1; }
-  if (!(y1 > y0)) { y1 = y0 + 1; }
+  if (!Number.isFinite(x0)) { x0 = 0; x1 = 1; y0 = 0; y1 = 1; }
+  const margin = 0.35 * Math.max(x1 - x0, y1 - y0, 1e-3);
+  x0 -= margin; x1 += margin; y0 -= margin * 0.5; y1 += margin * 0.5;
+  const prev = canvas._view;
+  if (prev) { x0 = Math.min(x0, prev[0]); x1 = Math.max(x1, prev[1]); y0 = Math.min(y0, prev[2]); y1 = Math.max(y1, prev[3]); }
+  canvas._view = [x0, x1, y0, y1];
   const pad = 8;
   const scale = Math.min((W - 2 * pad) / (x1 - x0), (H - 2 * pad) / (y1 - y0));
   const ox = pad + ((W - 2 * pad) - (x1 - x0) * scale) / 2, oy = H - pad - ((H - 2 * pad) - (y1 - y0) * scale) / 2;
@@ -498,7 +504,11 @@ function jobView(id) {
 
   cancelBtn.addEventListener('click', async () => {
     cancelBtn.disabled = true;
-    try { job = await apiJson(`/jobs/${id}/cancel`, { method: 'POST' }); render(); } catch (e) { setStatus(`cancel failed: ${e.message}`); cancelBtn.disabled = false; }
+    try {
+      const reply = await apiJson(`/jobs/${id}/cancel`, { method: 'POST' });
+      // The stream may already have delivered the final state: never step back from it.
+      if (!finished) { job = reply; render(); }
+    } catch (e) { setStatus(`cancel failed: ${e.message}`); cancelBtn.disabled = false; }
   });
   download.addEventListener('click', async (ev) => {
     if (!token()) return; // a plain link works without a token
@@ -564,7 +574,9 @@ function submitView() {
     const headers = new Headers();
     const isJson = text.dataset.format === 'json' || text.value.trim().startsWith('{');
     headers.set('content-type', isJson ? 'application/json' : 'application/toml');
-    for (const line of overrides.value.split('\n').map((l) => l.trim()).filter(Boolean)) headers.append('x-grainflow-override', line);
+    const sets = overrides.value.split('\n').map((l) => l.trim()).filter(Boolean);
+    // One JSON header: the browser would join repeated x-grainflow-override headers with ", ".
+    if (sets.length) headers.set('x-grainflow-overrides', JSON.stringify(sets));
     if (owner.value.trim()) headers.set('x-grainflow-owner', owner.value.trim());
     return { method: 'POST', headers, body: text.value };
   };

@@ -11,15 +11,15 @@ use std::path::Path;
 use std::process::ExitCode;
 
 pub async fn run(server: &Server, id: &str, out: &Path, json: bool) -> Result<ExitCode, CliError> {
-    let listing: ResultsView =
-        server.json(server.request(reqwest::Method::GET, &format!("/jobs/{id}/results")), Some(id)).await.map_err(
-            |e| match e {
-                CliError::Api { status: 404, .. } => {
-                    CliError::Other(format!("job {id} has no results yet (it has not started running)"))
-                }
-                other => other,
-            },
-        )?;
+    let listing: ResultsView = server
+        .json(server.request(reqwest::Method::GET, &format!("/jobs/{id}/results")), Some(id))
+        .await
+        .map_err(|e| match e {
+            CliError::Api { status: 404, .. } => {
+                CliError::Other(format!("job {id} has no results yet (it has not started running)"))
+            }
+            other => other,
+        })?;
     if !listing.state.is_terminal() && !json {
         eprintln!("note: job {id} is {}; the results are incomplete", listing.state);
     }
@@ -47,7 +47,12 @@ pub async fn run(server: &Server, id: &str, out: &Path, json: bool) -> Result<Ex
 
 /// Streams the archive into `part`, returning its size.
 async fn fetch(server: &Server, id: &str, listing: &ResultsView, part: &Path, json: bool) -> Result<u64, CliError> {
-    let mut response = server.send(server.request(reqwest::Method::GET, &listing.archive.replacen(grainflow_api::API_PREFIX, "", 1)), Some(id)).await?;
+    let mut response = server
+        .send(
+            server.request(reqwest::Method::GET, &listing.archive.replacen(grainflow_api::API_PREFIX, "", 1)),
+            Some(id),
+        )
+        .await?;
     // A tar adds a 512-byte header per entry (directories too) and padding; the listing's
     // total plus that is close enough for the bar.
     let expected = listing.total_size_bytes + 1024 * (listing.files.len() as u64 + 4);
@@ -66,7 +71,11 @@ async fn fetch(server: &Server, id: &str, listing: &ResultsView, part: &Path, js
     let mut received = 0u64;
     loop {
         let chunk = response.chunk().await.map_err(|e| {
-            CliError::Network(format!("the download of job {id} broke off after {}: {}", size(received), super::http::root_cause(&e)))
+            CliError::Network(format!(
+                "the download of job {id} broke off after {}: {}",
+                size(received),
+                super::http::root_cause(&e)
+            ))
         })?;
         let Some(chunk) = chunk else { break };
         file.write_all(&chunk).map_err(|e| CliError::Other(format!("cannot write {}: {e}", part.display())))?;
@@ -85,7 +94,8 @@ async fn fetch(server: &Server, id: &str, listing: &ResultsView, part: &Path, js
 
 /// Unpacks the archive (entries are `ID/...`) into `out`; returns `out/ID`.
 fn unpack(part: &Path, out: &Path) -> Result<std::path::PathBuf, CliError> {
-    let file = std::fs::File::open(part).map_err(|e| CliError::Other(format!("cannot read {}: {e}", part.display())))?;
+    let file =
+        std::fs::File::open(part).map_err(|e| CliError::Other(format!("cannot read {}: {e}", part.display())))?;
     let mut archive = tar::Archive::new(std::io::BufReader::new(file));
     let mut top = None;
     for entry in archive.entries().map_err(|e| CliError::Other(format!("the archive is unreadable: {e}")))? {

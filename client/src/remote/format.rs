@@ -112,7 +112,12 @@ pub fn job_details(job: &JobView) -> String {
         ("owner", job.owner.clone()),
         (
             "progress",
-            format!("{:.1}%, t = {:.4} s, step {}", job.progress.fraction * 100.0, job.progress.time_s, job.progress.step),
+            format!(
+                "{:.1}%, t = {:.4} s, step {}",
+                job.progress.fraction * 100.0,
+                job.progress.time_s,
+                job.progress.step
+            ),
         ),
         ("submitted", short_time(Some(&job.submitted_at))),
         ("started", short_time(job.started_at.as_deref())),

@@ -57,7 +57,11 @@ impl Server {
 
     /// Sends a request; connection problems become `Unreachable`/`Network`, error replies
     /// become the matching error (`job_id` names the job a 404 is about).
-    pub async fn send(&self, request: reqwest::RequestBuilder, job_id: Option<&str>) -> Result<reqwest::Response, CliError> {
+    pub async fn send(
+        &self,
+        request: reqwest::RequestBuilder,
+        job_id: Option<&str>,
+    ) -> Result<reqwest::Response, CliError> {
         let response = request.send().await.map_err(|e| self.transport_error(e))?;
         if response.status().is_success() {
             return Ok(response);
@@ -66,7 +70,11 @@ impl Server {
     }
 
     /// Sends a request and reads a JSON reply.
-    pub async fn json<T: DeserializeOwned>(&self, request: reqwest::RequestBuilder, job_id: Option<&str>) -> Result<T, CliError> {
+    pub async fn json<T: DeserializeOwned>(
+        &self,
+        request: reqwest::RequestBuilder,
+        job_id: Option<&str>,
+    ) -> Result<T, CliError> {
         let response = self.send(request, job_id).await?;
         response.json().await.map_err(|e| CliError::Network(format!("unreadable reply from {}: {e}", self.base)))
     }

@@ -60,20 +60,15 @@ impl Display {
 
     fn progress(&mut self, p: &StreamProgress) {
         let eta = if p.eta_s.is_finite() && p.eta_s < 1e8 { duration(p.eta_s) } else { "-".to_string() };
-        let msg = format!(
-            "t = {:.4}/{:.4} s  {:.0} steps/s  ETA {eta}",
-            p.time_s, p.end_time_s, p.steps_per_second
-        );
+        let msg = format!("t = {:.4}/{:.4} s  {:.0} steps/s  ETA {eta}", p.time_s, p.end_time_s, p.steps_per_second);
         match &self.bar {
             Some(bar) => {
                 bar.set_position((p.fraction * 1000.0) as u64);
                 bar.set_message(msg);
             }
-            None if !self.json => {
-                if self.last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(2)) {
-                    eprintln!("progress: {:5.1}% {msg}", p.fraction * 100.0);
-                    self.last_line = Some(Instant::now());
-                }
+            None if !self.json && self.last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(2)) => {
+                eprintln!("progress: {:5.1}% {msg}", p.fraction * 100.0);
+                self.last_line = Some(Instant::now());
             }
             None => {}
         }

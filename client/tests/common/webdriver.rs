@@ -5,14 +5,15 @@ use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-const ELEMENT: &str = "element-6066-11e4-a52e-4f735466cecb";
+const ELEMENT: &str = "element-6066-11e4-a52e-4f735466cecf";
 
 /// Where Chromium and chromedriver are (`GRAINFLOW_CHROMIUM` / `GRAINFLOW_CHROMEDRIVER`
 /// override the Debian paths); `None` when either is missing.
 pub fn browser_binaries() -> Option<(PathBuf, PathBuf)> {
-    let chromium = std::env::var_os("GRAINFLOW_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
-    let driver =
-        std::env::var_os("GRAINFLOW_CHROMEDRIVER").map_or_else(|| PathBuf::from("/usr/bin/chromedriver"), PathBuf::from);
+    let chromium =
+        std::env::var_os("GRAINFLOW_CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
+    let driver = std::env::var_os("GRAINFLOW_CHROMEDRIVER")
+        .map_or_else(|| PathBuf::from("/usr/bin/chromedriver"), PathBuf::from);
     (chromium.is_file() && driver.is_file()).then_some((chromium, driver))
 }
 
@@ -107,8 +108,9 @@ impl Browser {
     }
 
     pub async fn find(&self, css: &str) -> Element {
-        let v = self.call(reqwest::Method::POST, "/element", Some(json!({"using": "css selector", "value": css}))).await;
-        Element(v[ELEMENT].as_str().expect("element id").to_string())
+        let v =
+            self.call(reqwest::Method::POST, "/element", Some(json!({"using": "css selector", "value": css}))).await;
+        Element(v[ELEMENT].as_str().unwrap_or_else(|| panic!("no element id in {v}")).to_string())
     }
 
     /// Waits until `css` matches an element, then returns it.

@@ -65,7 +65,11 @@ async fn cases() -> Json<CaseList> {
     Json(CaseList {
         cases: CASES
             .iter()
-            .map(|(name, text)| CaseInfo { name: name.to_string(), summary: summary(text), size_bytes: text.len() as u64 })
+            .map(|(name, text)| CaseInfo {
+                name: name.to_string(),
+                summary: summary(text),
+                size_bytes: text.len() as u64,
+            })
             .collect(),
     })
 }

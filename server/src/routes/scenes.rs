@@ -17,6 +17,9 @@ pub fn router() -> Router<AppState> {
 /// Header carrying `key=value` scene overrides, one per header line.
 pub const OVERRIDE_HEADER: &str = "x-grainflow-override";
 
+/// Header carrying overrides as one JSON array of `key=value` strings.
+pub const OVERRIDES_JSON_HEADER: &str = "x-grainflow-overrides";
+
 /// Reads a scene from a body: TOML by default or for `*/toml` (and curl's default form
 /// type), JSON for `*/json`.
 /// Invalid scenes give 422 with every error in `details`; oversized bodies 413.
@@ -50,8 +53,15 @@ pub fn parse_scene(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> 
         ));
     };
     let text = std::str::from_utf8(&body).map_err(|_| ApiError::bad_request("scene body is not UTF-8"))?;
-    let overrides: Vec<String> =
+    let mut overrides: Vec<String> =
         headers.get_all(OVERRIDE_HEADER).iter().filter_map(|v| v.to_str().ok()).map(str::to_string).collect();
+    // Browsers join repeated headers with ", ", so the dashboard sends a JSON array instead.
+    for value in headers.get_all(OVERRIDES_JSON_HEADER).iter() {
+        let list: Vec<String> = serde_json::from_slice(value.as_bytes()).map_err(|e| {
+            ApiError::bad_request(format!("{OVERRIDES_JSON_HEADER} must be a JSON array of strings: {e}"))
+        })?;
+        overrides.extend(list);
+    }
     load_scene_str(text, format, "request body", &overrides).map_err(|errors| {
         let count = errors.0.len();
         ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_scene", format!("the scene has {count} error(s)"))

@@ -1,17 +1,22 @@
-//! `grainflow`: run, validate and estimate scenes locally.
+//! `grainflow`: run, validate and estimate scenes locally, or submit and follow them on a server.
 
 mod bench;
 mod local;
+mod remote;
 mod study;
 mod sweep;
 
 use clap::{Parser, Subcommand};
+use grainflow_api::JobState;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(name = "grainflow", version, about = "Dense granular flow simulation (WC-MPS with μ(I) rheology)")]
 struct Cli {
+    /// The grainflow server (for submit, list, status, watch, cancel, download).
+    #[arg(long, global = true, env = "GRAINFLOW_SERVER", default_value = "http://127.0.0.1:8080")]
+    server: String,
     #[command(subcommand)]
     command: Command,
 }
@@ -82,9 +87,6 @@ enum Command {
         /// Override a scene value at every point: key.path=value (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Server URL.
-        #[arg(long, env = "GRAINFLOW_SERVER", default_value = "http://127.0.0.1:8080")]
-        server: String,
         /// Name of the sweep (default: the scene's name).
         #[arg(long)]
         name: Option<String>,
@@ -101,10 +103,74 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Submit a scene to the server and print the job id.
+    Submit {
+        scene: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Follow the job until it finishes (exit code as for `watch`).
+        #[arg(long)]
+        watch: bool,
+        /// Who submits (default: $USER; a server with users takes the token's user).
+        #[arg(long, env = "GRAINFLOW_OWNER")]
+        owner: Option<String>,
+        /// Reuse the finished result of an identical earlier job (same canonical scene and solver).
+        #[arg(long)]
+        reuse: bool,
+        /// Priority within your queue (higher first).
+        #[arg(long, default_value_t = 0)]
+        priority: i64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the server's jobs, newest first.
+    List {
+        /// Only jobs in this state (queued, running, cancelling, succeeded, failed, cancelled).
+        #[arg(long)]
+        state: Option<JobState>,
+        /// At most this many jobs.
+        #[arg(long, default_value_t = 50)]
+        limit: u32,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Show one job.
+    Status {
+        id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Follow a job live until it finishes; exit code 0 succeeded, 1 failed, 130 cancelled.
+    Watch {
+        id: String,
+        /// Print every stream message as one JSON line.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Cancel a queued or running job.
+    Cancel {
+        id: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Download a job's results and unpack them into DIR/ID/.
+    Download {
+        id: String,
+        /// Directory to unpack into.
+        #[arg(long, default_value = ".")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn server(cli_server: &str) -> Result<remote::Server, remote::CliError> {
+    remote::Server::new(cli_server, std::env::var("GRAINFLOW_TOKEN").ok())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let address = cli.server;
     match cli.command {
         Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
@@ -113,18 +179,46 @@ fn main() -> ExitCode {
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)
         }
-        Command::Sweep { scene, vary, set, server, name, priority, reuse, no_wait, json } => {
-            sweep::run(sweep::SweepArgs {
-                scene: &scene,
-                vary: &vary,
-                set: &set,
-                server: &server,
-                name,
-                priority,
-                reuse,
-                no_wait,
-                json,
-            })
+        Command::Sweep { scene, vary, set, name, priority, reuse, no_wait, json } => sweep::run(sweep::SweepArgs {
+            scene: &scene,
+            vary: &vary,
+            set: &set,
+            server: &address,
+            name,
+            priority,
+            reuse,
+            no_wait,
+            json,
+        }),
+        Command::Submit { scene, set, watch, owner, reuse, priority, json } => remote::block_on(async {
+            let s = server(&address)?;
+            let owner = owner.or_else(|| std::env::var("USER").ok());
+            let args =
+                remote::submit::SubmitArgs { scene: &scene, set: &set, owner: owner.as_deref(), reuse, priority, json };
+            if !watch {
+                return remote::submit::run(&s, &args).await;
+            }
+            let job = remote::submit::submit(&s, &args).await?;
+            if !json {
+                println!("{}", job.id);
+            }
+            let done = remote::watch::watch(&s, &job.id, json).await?;
+            Ok(remote::watch::report(&done, json))
+        }),
+        Command::List { state, limit, json } => {
+            remote::block_on(async { remote::list::run(&server(&address)?, state, limit, json).await })
+        }
+        Command::Status { id, json } => {
+            remote::block_on(async { remote::status::run(&server(&address)?, &id, json).await })
+        }
+        Command::Watch { id, json } => {
+            remote::block_on(async { remote::watch::run(&server(&address)?, &id, json).await })
+        }
+        Command::Cancel { id, json } => {
+            remote::block_on(async { remote::cancel::run(&server(&address)?, &id, json).await })
+        }
+        Command::Download { id, out, json } => {
+            remote::block_on(async { remote::download::run(&server(&address)?, &id, &out, json).await })
         }
     }
 }

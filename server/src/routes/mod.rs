@@ -1,5 +1,6 @@
 //! The HTTP API under `/api/v1`: one router per resource, merged.
 
+mod dashboard;
 mod jobs;
 mod meta;
 mod results;
@@ -21,12 +22,14 @@ pub fn app(state: AppState) -> Router {
         .merge(scenes::router())
         .merge(sweeps::router())
         .merge(crate::admin::router())
-        .merge(meta::router());
+        .merge(meta::router())
+        .merge(dashboard::api_router());
     Router::new()
         .nest(
             grainflow_api::API_PREFIX,
             api.layer(axum::middleware::from_fn_with_state(state.clone(), crate::auth::authenticate)),
         )
+        .merge(dashboard::router())
         .fallback(meta::not_found)
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .layer(TraceLayer::new_for_http())

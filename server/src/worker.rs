@@ -319,7 +319,6 @@ async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
     outcome.result_bytes = Some(tokio::task::spawn_blocking(move || dir_size(&dir)).await.unwrap_or(0) as i64);
     match state.store.finish(id, token, now_ms(), &outcome).await {
         Ok(true) => {
-            let _ = state.store.attempt_ended(id, token, outcome.state.as_str(), now_ms()).await;
             tracing::info!(job = %id, state = %outcome.state, "finished");
             state.hub.finish(id, outcome.state);
         }

@@ -250,20 +250,40 @@ impl Store {
              diagnosis_json = $6, result_bytes = $7, progress_time_s = $8, progress_step = $9, \
              progress_fraction = $10, lease_token = NULL, lease_expires_ms = NULL \
              WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling')";
-        on_pool!(self, pool => sqlx::query(SQL)
-            .bind(id)
-            .bind(lease_token)
-            .bind(outcome.state.as_str())
-            .bind(now_ms)
-            .bind(&outcome.error)
-            .bind(&outcome.diagnosis_json)
-            .bind(outcome.result_bytes)
-            .bind(outcome.progress.time_s)
-            .bind(outcome.progress.step as i64)
-            .bind(outcome.progress.fraction)
-            .execute(pool)
-            .await
-            .map(|r| r.rows_affected() == 1))
+        // The job's outcome and its attempt's outcome are one transaction, so a process
+        // killed between the two writes cannot leave a succeeded job whose attempt looks lost.
+        const ATTEMPT_SQL: &str = "UPDATE job_attempts SET ended_at_ms = $3, outcome = $4 \
+             WHERE job_id = $1 AND lease_token = $2 AND ended_at_ms IS NULL";
+        on_pool!(self, pool => async {
+            let mut tx = pool.begin().await?;
+            let done = sqlx::query(SQL)
+                .bind(id)
+                .bind(lease_token)
+                .bind(outcome.state.as_str())
+                .bind(now_ms)
+                .bind(&outcome.error)
+                .bind(&outcome.diagnosis_json)
+                .bind(outcome.result_bytes)
+                .bind(outcome.progress.time_s)
+                .bind(outcome.progress.step as i64)
+                .bind(outcome.progress.fraction)
+                .execute(&mut *tx)
+                .await?
+                .rows_affected()
+                == 1;
+            if done {
+                sqlx::query(ATTEMPT_SQL)
+                    .bind(id)
+                    .bind(lease_token)
+                    .bind(now_ms)
+                    .bind(outcome.state.as_str())
+                    .execute(&mut *tx)
+                    .await?;
+            }
+            tx.commit().await?;
+            Ok(done)
+        }
+        .await)
     }
 
     /// Puts a running job back in the queue (graceful shutdown), not counting the attempt.

@@ -180,7 +180,11 @@ async fn sigkilled_server_job_completes_once_after_restart() {
     let start = Instant::now();
     loop {
         let now = job_of(&client, &first.base, &job.id).await;
-        if now.state == JobState::Running {
+        // Running, and the attempt has written its first log line (the claim and that line
+        // are separate writes; a kill between them is a different, untested interleaving).
+        let log = client.get(format!("{}/jobs/{}/results/files/log.txt", first.base, job.id)).send().await.unwrap();
+        let started = log.status().is_success() && log.text().await.unwrap().contains("started by worker");
+        if now.state == JobState::Running && started {
             break;
         }
         assert!(start.elapsed() < Duration::from_secs(30), "never ran: {now:?}");

@@ -15,6 +15,7 @@ pub mod run;
 pub mod scene;
 pub mod stages;
 pub mod state;
+pub mod statistics;
 pub mod timestep;
 
 /// Version of the solver, recorded in every manifest.

@@ -60,6 +60,8 @@ pub struct Simulation {
     timers: Vec<StageTime>,
     position_star: Vec<[f64; 2]>,
     confining_pressure: Vec<f64>,
+    /// Material positions the neighbour list was built at.
+    list_positions: Vec<[f64; 2]>,
     solid_velocity: Vec<[f64; 2]>,
     velocity_star: Vec<[f64; 2]>,
     last_max_acceleration: f64,
@@ -182,6 +184,7 @@ impl Simulation {
             timers,
             position_star: Vec::new(),
             confining_pressure: Vec::new(),
+            list_positions: Vec::new(),
             solid_velocity: Vec::new(),
             velocity_star: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
@@ -249,7 +252,6 @@ impl Simulation {
     /// Advances one step; `dt_cap` shortens it to land on an output time.
     pub fn step(&mut self, dt_cap: Option<f64>) -> Result<StepReport, GuardTrip> {
         let l = self.lattice.spacing_m;
-        let re = self.lattice.support_radius_m;
         let density = self.scene.material.density_kg_m3;
         let c0 = self.scene.numerics.sound_speed_m_s;
         let n0 = self.lattice.n0;
@@ -259,13 +261,17 @@ impl Simulation {
             let (_, wall) = self.gates.remove(0);
             self.active_gates[wall] = false;
             self.state.remove_walls(&[wall]);
+            self.list_positions.clear();
         }
         let material = self.state.material_count;
         let owners = self.state.owner_count();
 
-        self.timed(T_NEIGHBOURS, |s| {
-            s.neighbours.build(&s.state.position, material, owners, re + SKIN_SPACINGS * l, s.space);
-        });
+        // One list serves several steps (a Verlet list): it is rebuilt only when some
+        // particle has moved half the skin since the last build, or the particles changed.
+        let skin = SKIN_SPACINGS * l;
+        if self.list_positions.len() != material || 2.0 * self.displacement_since_build(&self.state.position) > skin {
+            self.rebuild_neighbours(false);
+        }
 
         // No-slip velocity of the solids, then the rheology at r^k, u^k, p^k.
         if self.viscous.is_some() {
@@ -368,16 +374,9 @@ impl Simulation {
             self.position_star[i][0] += u[0] * dt;
             self.position_star[i][1] += u[1] * dt;
         }
-        let max_star = reduce::max_by(material, |i| {
-            let u = self.velocity_star[i];
-            (u[0] * u[0] + u[1] * u[1]).sqrt()
-        })
-        .map_or(0.0, |(_, v)| v);
-        if 2.0 * max_star * dt > SKIN_SPACINGS * l {
+        if 2.0 * self.displacement_since_build(&self.position_star) > skin {
             self.stats.neighbour_rebuilds += 1;
-            self.timed(T_NEIGHBOURS, |s| {
-                s.neighbours.build(&s.position_star, material, owners, re + SKIN_SPACINGS * l, s.space);
-            });
+            self.rebuild_neighbours(true);
         }
 
         self.timed(T_DENSITY, |s| {
@@ -655,6 +654,31 @@ fn initial_hydrostatic_pressure(state: &mut State, density: f64, gravity_normal:
 }
 
 impl Simulation {
+    /// Largest distance (m) a material particle at `position` is from where the neighbour
+    /// list was built (minimum image along a periodic x).
+    fn displacement_since_build(&self, position: &[[f64; 2]]) -> f64 {
+        let built = &self.list_positions;
+        let space = self.space;
+        reduce::max_by(built.len(), |i| {
+            let d = space.delta(built[i], position[i]);
+            (d[0] * d[0] + d[1] * d[1]).sqrt()
+        })
+        .map_or(0.0, |(_, v)| v)
+    }
+
+    /// Builds the neighbour list at the current (`predicted = false`) or predicted positions.
+    fn rebuild_neighbours(&mut self, predicted: bool) {
+        let (material, owners) = (self.state.material_count, self.state.owner_count());
+        let radius = self.lattice.support_radius_m + SKIN_SPACINGS * self.lattice.spacing_m;
+        self.timed(T_NEIGHBOURS, |s| {
+            let position = if predicted { &s.position_star } else { &s.state.position };
+            s.neighbours.build(position, material, owners, radius, s.space);
+            s.list_positions.clear();
+            s.list_positions.extend_from_slice(&position[..material]);
+        });
+        self.stats.neighbour_builds += 1;
+    }
+
     /// Largest particle acceleration of the last step, m/s².
     pub fn last_max_acceleration(&self) -> f64 {
         self.last_max_acceleration

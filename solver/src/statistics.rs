@@ -32,6 +32,8 @@ pub struct RunStatistics {
     pub viscous_unconverged_steps: u64,
     /// Particles put back on a wall surface by the wall-collision step.
     pub wall_collisions: u64,
+    /// Neighbour-list builds (a list is reused while no particle has moved half the skin).
+    pub neighbour_builds: u64,
     /// Steps whose predicted motion outgrew the skin, forcing a second neighbour build.
     pub neighbour_rebuilds: u64,
     /// Mean neighbours per particle with a list (material and wall).

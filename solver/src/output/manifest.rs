@@ -130,6 +130,8 @@ pub struct RunStatisticsRecord {
     pub viscous_iterations_max: u32,
     pub viscous_substeps_total: u64,
     pub neighbour_rebuilds: u64,
+    #[serde(default)]
+    pub neighbour_builds: u64,
     pub mean_neighbours: f64,
     pub wall_collisions: u64,
 }
@@ -145,6 +147,7 @@ impl From<&RunStatistics> for RunStatisticsRecord {
             viscous_iterations_max: s.viscous_iterations_max,
             viscous_substeps_total: s.viscous_substeps_total,
             neighbour_rebuilds: s.neighbour_rebuilds,
+            neighbour_builds: s.neighbour_builds,
             mean_neighbours: s.mean_neighbours,
             wall_collisions: s.wall_collisions,
         }

@@ -44,6 +44,8 @@ pub struct Viscous {
     z: Vec<[f64; 2]>,
     p: Vec<[f64; 2]>,
     q: Vec<[f64; 2]>,
+    /// u* − ũ of the last implicit solve, the warm start of the next.
+    previous_increment: Vec<[f64; 2]>,
 }
 
 #[inline]
@@ -82,6 +84,7 @@ impl Viscous {
             z: Vec::new(),
             p: Vec::new(),
             q: Vec::new(),
+            previous_increment: Vec::new(),
         }
     }
 
@@ -219,6 +222,15 @@ impl Viscous {
                 }
             }
         });
+        // Warm start: ũ plus the viscous increment of the previous step, which changes
+        // slowly; it is dropped whenever the particle set changes.
+        let tilde = x.to_vec();
+        if self.previous_increment.len() == material {
+            x.par_iter_mut().zip(&self.previous_increment).for_each(|(x, d)| {
+                x[0] += d[0];
+                x[1] += d[1];
+            });
+        }
         let dot = |a: &[[f64; 2]], c: &[[f64; 2]]| reduce::sum(a.len(), |i| a[i][0] * c[i][0] + a[i][1] * c[i][1]);
         let b_norm = dot(&b, &b).sqrt();
         let mut q = std::mem::take(&mut self.q);
@@ -267,6 +279,8 @@ impl Viscous {
         }
         report.relative_residual = residual;
         report.converged = residual <= self.tolerance;
+        self.previous_increment.clear();
+        self.previous_increment.extend(x.iter().zip(&tilde).map(|(x, t)| [x[0] - t[0], x[1] - t[1]]));
         self.r = r;
         self.z = z;
         self.p = p;

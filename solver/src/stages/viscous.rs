@@ -163,6 +163,16 @@ impl Viscous {
         let lap = ctx.lattice.laplacian_coefficient();
         match self.treatment {
             ViscousSolver::Implicit => {
+                // Σ_j a_ij ≤ Δt/ρ · 2D/(λ n0) · η_max · Σ_j w_ij, and Σ_j w_ij stays below
+                // 1.5 n0 (walls included, compression guarded at 10 %). When that bound is
+                // far below the solver tolerance the solve would return ũ unchanged (zero
+                // iterations): skip building the system at all.
+                let eta_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v);
+                let bound = dt / density * lap * eta_max * 1.5 * ctx.lattice.n0;
+                if bound < 0.01 * self.tolerance {
+                    self.previous_increment.clear();
+                    return ViscousReport { iterations: 0, relative_residual: bound, substeps: 0, converged: true };
+                }
                 self.build(ctx, position, viscosity, material, dt / density * lap);
                 self.solve(ctx, material, solid_velocity, velocity)
             }

@@ -11,8 +11,6 @@ use std::collections::HashMap;
 /// The solid region of a scene: the union of its walls, each a box or a thick polyline.
 pub struct Solid {
     shapes: Vec<Shape>,
-    /// Spacing l, m.
-    spacing_m: f64,
 }
 
 enum ShapeKind {
@@ -89,7 +87,7 @@ impl Solid {
                 }
             }
         }
-        Self { shapes, spacing_m: l }
+        Self { shapes }
     }
 
     /// The wall whose solid contains `p` (permanent walls win over gates).
@@ -106,19 +104,10 @@ impl Solid {
         gate
     }
 
-    /// The wall a material particle at `p` has crossed: deeper inside a solid than its
-    /// wall-particle layer (more than one spacing below the surface).
-    pub fn crossed_wall(&self, p: [f64; 2], active_gates: &[bool]) -> Option<usize> {
-        self.shapes
-            .iter()
-            .filter(|s| !s.is_gate || active_gates.get(s.wall).copied().unwrap_or(false))
-            .find(|s| s.depth(p).is_some_and(|d| d > self.spacing_m))
-            .map(|s| s.wall)
-    }
-
     /// Non-penetration: if `p` lies inside an active solid (below its surface), the point
-    /// on the surface to put it back on and the outward unit normal there.
-    pub fn push_out(&self, p: [f64; 2], active_gates: &[bool]) -> Option<([f64; 2], [f64; 2])> {
+    /// on the surface to put it back on, the outward unit normal there, the depth of `p`
+    /// below the surface (m) and the wall's index.
+    pub fn push_out(&self, p: [f64; 2], active_gates: &[bool]) -> Option<([f64; 2], [f64; 2], f64, usize)> {
         for s in &self.shapes {
             if s.is_gate && !active_gates.get(s.wall).copied().unwrap_or(false) {
                 continue;
@@ -139,7 +128,7 @@ impl Solid {
                 }
                 ShapeKind::Band { normal, .. } => [-normal[0], -normal[1]],
             };
-            return Some(([p[0] + normal[0] * depth, p[1] + normal[1] * depth], normal));
+            return Some(([p[0] + normal[0] * depth, p[1] + normal[1] * depth], normal, depth, s.wall));
         }
         None
     }

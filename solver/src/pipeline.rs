@@ -16,7 +16,7 @@ use crate::stages::{
 use crate::state::State;
 pub use crate::statistics::{RunStatistics, StageTime};
 use crate::timestep::{self, StepLimit};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Skin added to the neighbour radius so one list serves the predicted positions too, in l.
 pub const SKIN_SPACINGS: f64 = 0.25;
@@ -60,6 +60,9 @@ pub struct Simulation {
     timers: Vec<StageTime>,
     position_star: Vec<[f64; 2]>,
     confining_pressure: Vec<f64>,
+    /// First particle the last wall collision found past the wall-particle layer:
+    /// (index, wall, position before correction, depth).
+    last_crossing: Option<(usize, usize, [f64; 2], f64)>,
     /// Material positions the neighbour list was built at.
     list_positions: Vec<[f64; 2]>,
     solid_velocity: Vec<[f64; 2]>,
@@ -184,6 +187,7 @@ impl Simulation {
             timers,
             position_star: Vec::new(),
             confining_pressure: Vec::new(),
+            last_crossing: None,
             list_positions: Vec::new(),
             solid_velocity: Vec::new(),
             velocity_star: Vec::new(),
@@ -228,16 +232,6 @@ impl Simulation {
     /// Mass of one particle per metre of depth, kg/m.
     pub fn particle_mass_kg_per_m(&self) -> f64 {
         self.particle_mass_kg_per_m
-    }
-
-    /// Whether gravity acts (the gravity stage exists).
-    pub fn has_gravity(&self) -> bool {
-        self.gravity.is_some()
-    }
-
-    /// The next time a gate is removed, if any is pending.
-    pub fn next_gate_time(&self) -> Option<f64> {
-        self.gates.first().map(|g| g.0)
     }
 
     fn timed<T>(&mut self, slot: usize, f: impl FnOnce(&mut Self) -> T) -> T {
@@ -461,10 +455,16 @@ impl Simulation {
             }
             // Wall collision: a particle that ended below a wall surface (closer than half
             // a spacing to the wall particles) is put back on the surface and loses its
-            // velocity into the wall, so no particle passes through a wall.
+            // velocity into the wall, so no particle passes through a wall. One that got
+            // deeper than the wall-particle layer in a single step has crossed the wall:
+            // the first such particle is kept for the `crossed_wall` guard.
+            s.last_crossing = None;
             if !s.scene.walls.is_empty() {
                 for i in 0..material {
-                    if let Some((surface, normal)) = s.solid.push_out(st.position[i], &s.active_gates) {
+                    if let Some((surface, normal, depth, wall)) = s.solid.push_out(st.position[i], &s.active_gates) {
+                        if depth > s.lattice.spacing_m && s.last_crossing.is_none() {
+                            s.last_crossing = Some((i, wall, st.position[i], depth));
+                        }
                         st.position[i] = surface;
                         let u = st.velocity[i];
                         let un = u[0] * normal[0] + u[1] * normal[1];
@@ -582,19 +582,12 @@ impl Simulation {
                 "the domain is too small for the flow, or a pressure spike ejected the particle (Δt too large or c0 too low)",
             ));
         }
-        if let Some(i) =
-            reduce::find_first(material, |i| self.solid.crossed_wall(st.position[i], &self.active_gates).is_some())
-        {
-            let w = self.solid.crossed_wall(st.position[i], &self.active_gates).unwrap();
-            let p = st.position[i];
+        if let Some((i, w, p, depth)) = self.last_crossing {
             return Err(trip(
                 "crossed_wall",
                 Some(i),
-                &format!(
-                    "particle at ({:.4}, {:.4}) m inside walls.{w}; depth below the wall particles (m)",
-                    p[0], p[1]
-                ),
-                self.lattice.spacing_m,
+                &format!("particle at ({:.4}, {:.4}) m inside walls.{w}; depth below its surface (m)", p[0], p[1]),
+                depth,
                 self.lattice.spacing_m,
                 "Δt too large or c0 too low: the wall pressure could not stop the particle; lower numerics.dt_s or numerics.courant, or raise numerics.sound_speed_m_s",
             ));
@@ -682,10 +675,5 @@ impl Simulation {
     /// Largest particle acceleration of the last step, m/s².
     pub fn last_max_acceleration(&self) -> f64 {
         self.last_max_acceleration
-    }
-
-    /// Total wall time of all stages, s.
-    pub fn stage_seconds(&self) -> Duration {
-        Duration::from_secs_f64(self.timers.iter().map(|t| t.seconds).sum())
     }
 }

@@ -1,7 +1,6 @@
 //! ParaView output: one VTK UnstructuredGrid (.vtu) file per snapshot, particles as
 //! vertex cells, and a .pvd collection that lists them with their times.
 
-use crate::geometry::ParticleKind;
 use crate::scene::Field;
 use crate::state::State;
 use std::fmt::Write as _;
@@ -102,9 +101,4 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> 
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     std::fs::write(path, s)
-}
-
-/// Whether a particle kind is a material particle.
-pub fn is_material(kind: ParticleKind) -> bool {
-    kind == ParticleKind::Material
 }

@@ -292,6 +292,7 @@ impl Simulation {
                     &s.state.position,
                     &s.solid_velocity,
                     &s.state.pressure,
+                    0.5 * density * s.gravity.map_or(0.0, |g| g[0].hypot(g[1])) * l,
                     &mut s.state.strain_rate[..material],
                     &mut s.confining_pressure,
                 );

@@ -84,3 +84,30 @@ fn granular_jet_hitting_the_bed() {
 fn very_low_viscosity_water() {
     check("low_viscosity_water", "0.15", false);
 }
+
+/// The η_t = 5000 Pa·s collapse run to its full end (1.5 s, about a second after the
+/// front stops): the deposit comes to rest, max speed under 1 mm/s (the bound;
+/// measured 0.95 mm/s, median 0.19 mm/s), where the 2D scaling law of Lube et al. (2005,
+/// Phys. Rev. E 72, 041301) puts it: runout L (1 + 1.2 a) = 0.100 m for a = 1.25, within
+/// 15 % (the experiments scatter about that fit by ~10 %, and the column-resolution study
+/// measures a few per cent of resolution error at l = 2.5 mm; measured 0.1075 m).
+#[test]
+fn collapse_deposit_comes_to_rest_where_the_scaling_law_puts_it() {
+    let scene = load("hard/eta_5000.toml", &["output.snapshot_interval_s=0"]);
+    let (m, dir) = run_scene(&scene, "hard-eta_5000-rest", 2);
+    assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+    assert!(
+        m.accuracy.final_max_speed_m_s < 1e-3,
+        "deposit still moving: max speed {} m/s",
+        m.accuracy.final_max_speed_m_s
+    );
+    let (h, rows) = read_csv(&dir.join("probes/surface.csv"));
+    let (t, x, y) = (column(&h, "time_s"), column(&h, "x_m"), column(&h, "surface_y_m"));
+    let last = rows.iter().map(|r| r[t]).fold(f64::NEG_INFINITY, f64::max);
+    let l = scene.numerics.particle_spacing_m;
+    // The deposit is at least two particles thick (single grains ahead of it are not).
+    let runout =
+        rows.iter().filter(|r| r[t] == last && r[y] >= 2.0 * l).map(|r| r[x]).fold(f64::NEG_INFINITY, f64::max);
+    let law = 0.04 * (1.0 + 1.2 * 0.05 / 0.04);
+    assert!((runout - law).abs() < 0.15 * law, "runout {runout} m against the scaling law's {law} m");
+}

@@ -182,7 +182,7 @@ pub struct Numerics {
     /// Iteration cap of the implicit viscous solve.
     #[serde(default = "default_cg_max_iterations")]
     pub cg_max_iterations: u32,
-    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka) or `symmetric`.
+    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka), `symmetric`, or `corrected` (first-order consistent linear part).
     #[serde(default)]
     pub pressure_gradient: PressureGradient,
     /// Free-surface threshold β of n* < β n0.
@@ -216,6 +216,8 @@ pub enum PressureGradient {
     #[default]
     MinPressure,
     Symmetric,
+    /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
+    Corrected,
 }
 
 /// Simulated time span.

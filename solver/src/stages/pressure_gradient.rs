@@ -1,12 +1,17 @@
 //! Pressure gradient of the corrector (Eqs. 5, 8): the Koshizuka–Oka form with
-//! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster),
-//! or the symmetric (p_i + p_j) form.
+//! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster), the
+//! symmetric (p_i + p_j) form, or the min-pressure form with its linear part corrected
+//! to first-order consistency (exact for a linear pressure field on any arrangement).
 
 use super::StageContext;
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
 use crate::scene::PressureGradient;
 use rayon::prelude::*;
+
+/// Smallest eigenvalue of the moment matrix (d/n0) Σ w r⊗r / r² (1 on a full lattice)
+/// below which a neighbourhood is too one-sided to correct (free surface, thin layers).
+const MIN_MOMENT_EIGENVALUE: f64 = 0.5;
 
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
 pub fn correct_velocity(
@@ -18,39 +23,90 @@ pub fn correct_velocity(
     velocity: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
-    let coef = ctx.lattice.gradient_coefficient() * dt_over_density;
+    let gradient_coefficient = ctx.lattice.gradient_coefficient();
+    let coef = gradient_coefficient * dt_over_density;
     velocity.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let pi = position[i];
-            let list = ctx.neighbours.neighbours(i);
-            let base = match form {
-                PressureGradient::MinPressure => {
-                    let mut m = pressure[i];
-                    for &j in list {
-                        let d = ctx.space.delta(pi, position[j as usize]);
-                        if d[0] * d[0] + d[1] * d[1] < re * re {
-                            m = m.min(pressure[j as usize]);
-                        }
-                    }
-                    -m
-                }
-                PressureGradient::Symmetric => pressure[i],
-            };
-            let mut g = [0.0; 2];
-            for &j in list {
+            // One pass: Σ p_j w r/r², Σ w r/r², Σ w r⊗r/r² and the neighbourhood's minimum.
+            let mut weighted = [0.0; 2];
+            let mut direction = [0.0; 2];
+            let mut moment = [0.0; 3];
+            let mut min_pressure = pressure[i];
+            for &j in ctx.neighbours.neighbours(i) {
                 let d = ctx.space.delta(pi, position[j as usize]);
                 let r2 = d[0] * d[0] + d[1] * d[1];
                 let w = weight(r2.sqrt(), re);
                 if w == 0.0 {
                     continue;
                 }
-                let s = (pressure[j as usize] + base) * w / r2;
-                g[0] += s * d[0];
-                g[1] += s * d[1];
+                let pj = pressure[j as usize];
+                min_pressure = min_pressure.min(pj);
+                let s = w / r2;
+                weighted[0] += s * pj * d[0];
+                weighted[1] += s * pj * d[1];
+                direction[0] += s * d[0];
+                direction[1] += s * d[1];
+                moment[0] += s * d[0] * d[0];
+                moment[1] += s * d[0] * d[1];
+                moment[2] += s * d[1] * d[1];
             }
+            let g = match form {
+                PressureGradient::MinPressure => {
+                    [weighted[0] - min_pressure * direction[0], weighted[1] - min_pressure * direction[1]]
+                }
+                PressureGradient::Symmetric => {
+                    [weighted[0] + pressure[i] * direction[0], weighted[1] + pressure[i] * direction[1]]
+                }
+                PressureGradient::Corrected => {
+                    let p = pressure[i];
+                    let linear = [weighted[0] - p * direction[0], weighted[1] - p * direction[1]];
+                    let linear = corrected(linear, moment, gradient_coefficient);
+                    let repulsive = p - min_pressure;
+                    [linear[0] + repulsive * direction[0], linear[1] + repulsive * direction[1]]
+                }
+            };
             u[0] -= coef * g[0];
             u[1] -= coef * g[1];
         }
     });
+}
+
+/// `linear` multiplied by the inverse of the moment matrix M = (d/n0) Σ w r⊗r / r²
+/// (so that a linear field's gradient comes out exact), or unchanged where M is too
+/// close to singular.
+fn corrected(linear: [f64; 2], moment: [f64; 3], gradient_coefficient: f64) -> [f64; 2] {
+    let [a, b, c] = moment.map(|m| m * gradient_coefficient);
+    let mean = 0.5 * (a + c);
+    let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    if mean - spread < MIN_MOMENT_EIGENVALUE {
+        return linear;
+    }
+    let det = a * c - b * b;
+    [(c * linear[0] - b * linear[1]) / det, (a * linear[1] - b * linear[0]) / det]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identity_moment_leaves_the_gradient_unchanged() {
+        let g = corrected([3.0, -2.0], [1.0, 0.0, 1.0], 1.0);
+        assert!((g[0] - 3.0).abs() < 1e-12 && (g[1] + 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sheared_moment_is_inverted() {
+        // M = [[1.2, 0.1], [0.1, 0.9]]; M·[1, 2] = [1.4, 1.9].
+        let g = corrected([1.4, 1.9], [1.2, 0.1, 0.9], 1.0);
+        assert!((g[0] - 1.0).abs() < 1e-12 && (g[1] - 2.0).abs() < 1e-12, "{g:?}");
+    }
+
+    #[test]
+    fn one_sided_moment_is_not_corrected() {
+        let g = corrected([1.0, 1.0], [1.0, 0.0, 0.2], 1.0);
+        assert_eq!(g, [1.0, 1.0]);
+    }
 }

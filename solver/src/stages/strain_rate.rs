@@ -7,7 +7,9 @@
 //! The same neighbour pass also gives the confining pressure the rheology sees: a
 //! particle's own pressure, or for a particle at p = 0 (the free surface) the
 //! kernel-weighted (Shepard) mean of its neighbourhood, so that the surface layer keeps
-//! the confinement of the layer under it instead of an unconfined η = 0.
+//! the confinement of the layer under it instead of an unconfined η = 0. No particle
+//! sees less than the overburden at the centre of a surface particle, ρ |g| l / 2: a lone
+//! grain resting on the bed carries its own weight, and so keeps its friction.
 
 use super::StageContext;
 use crate::kernel::weight;
@@ -21,6 +23,7 @@ pub fn strain_rate_norm(
     position: &[[f64; 2]],
     velocity: &[[f64; 2]],
     pressure: &[f64],
+    surface_pressure_pa: f64,
     out: &mut [f64],
     confining_pressure: &mut [f64],
 ) {
@@ -54,8 +57,10 @@ pub fn strain_rate_norm(
                 let (exx, eyy, exy) = (2.0 * coef * g[0][0], 2.0 * coef * g[1][1], coef * (g[0][1] + g[1][0]));
                 *slot = (0.5 * (exx * exx + eyy * eyy + 2.0 * exy * exy)).sqrt();
                 // Confined particles keep their own pressure; those at p = 0 (free surface)
-                // take the Shepard mean of their neighbourhood.
-                pbar[k] = if pressure[i] > 0.0 { pressure[i] } else { psum / wsum };
+                // take the Shepard mean of their neighbourhood; no particle has less than
+                // the weight of half a layer.
+                let confining = if pressure[i] > 0.0 { pressure[i] } else { psum / wsum };
+                pbar[k] = confining.max(surface_pressure_pa);
             }
         },
     );

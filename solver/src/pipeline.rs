@@ -11,7 +11,8 @@ use crate::reduce;
 use crate::scene::{NoiseControl, RheologyKind, Scene, ViscousSolver};
 use crate::stages::viscous::{Viscous, ViscousReport, explicit_limit};
 use crate::stages::{
-    StageContext, copy_to_ghosts, mu_i, number_density, pressure, pressure_gradient, strain_rate, wall_velocity,
+    StageContext, collision, copy_to_ghosts, mu_i, number_density, pressure, pressure_gradient, strain_rate,
+    wall_velocity,
 };
 use crate::state::State;
 pub use crate::statistics::{RunStatistics, StageTime};
@@ -55,6 +56,8 @@ pub struct Simulation {
     viscous: Option<Viscous>,
     free_surface_beta: Option<f64>,
     smoothing_blend: Option<f64>,
+    /// Collision distance (m) and restitution of the particle collision stage.
+    collision: Option<(f64, f64)>,
     gates: Vec<(f64, usize)>,
     active_gates: Vec<bool>,
     timers: Vec<StageTime>,
@@ -84,6 +87,7 @@ const T_GRADIENT: usize = 8;
 const T_INTEGRATE: usize = 9;
 const T_GUARDS: usize = 10;
 const T_WALL: usize = 11;
+const T_COLLISION: usize = 12;
 
 impl Simulation {
     /// Builds particles and the pipeline of a validated scene.
@@ -118,6 +122,10 @@ impl Simulation {
             NoiseControl::PressureSmoothing => Some(scene.pressure_smoothing.as_ref().map_or(0.5, |p| p.blend)),
             NoiseControl::None => None,
         };
+        let collision = scene.physics.particle_collision.then(|| {
+            let p = scene.particle_collision.clone().unwrap_or_default();
+            (p.distance_spacings * l, p.restitution)
+        });
         let viscous = rheology.as_ref().map(|_| {
             let nm = &scene.numerics;
             Viscous::new(nm.viscous_solver, nm.viscosity_mean, nm.cg_tolerance, nm.cg_max_iterations)
@@ -149,6 +157,7 @@ impl Simulation {
             "integrate",
             "guards",
             "wall_no_slip",
+            "particle_collision",
         ] {
             timers.push(StageTime { name: name.to_string(), ..Default::default() });
         }
@@ -182,6 +191,7 @@ impl Simulation {
             viscous,
             free_surface_beta,
             smoothing_blend,
+            collision,
             gates,
             active_gates,
             timers,
@@ -212,6 +222,9 @@ impl Simulation {
         }
         if self.viscous.is_some() {
             slots.push(T_VISCOUS);
+        }
+        if self.collision.is_some() {
+            slots.push(T_COLLISION);
         }
         slots.extend([T_DENSITY, T_EOS]);
         if self.free_surface_beta.is_some() {
@@ -372,6 +385,12 @@ impl Simulation {
         if 2.0 * self.displacement_since_build(&self.position_star) > skin {
             self.stats.neighbour_rebuilds += 1;
             self.rebuild_neighbours(true);
+        }
+        if let Some((distance, restitution)) = self.collision {
+            self.timed(T_COLLISION, |s| {
+                let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
+                collision::collide(&ctx, distance, restitution, dt, &mut s.velocity_star, &mut s.position_star);
+            });
         }
 
         self.timed(T_DENSITY, |s| {

@@ -103,3 +103,13 @@ fn malformed_text_and_overrides_are_errors_not_panics() {
     let e = load_scene_str(&base(), SceneFormat::Toml, "x", &["numerics.courant=\"fast\"".to_string()]).unwrap_err();
     assert_names(&e, "numerics.courant", "invalid type");
 }
+
+#[test]
+fn particle_collision_parameters_are_range_checked_and_need_the_stage() {
+    let errors = errors_with(&["physics.particle_collision=true", "particle_collision.restitution=1.5"]);
+    assert_names(&errors, "particle_collision.restitution", "[0, 1]");
+    let errors = errors_with(&["physics.particle_collision=true", "particle_collision.distance_spacings=0"]);
+    assert_names(&errors, "particle_collision.distance_spacings", "(0, 1]");
+    let errors = errors_with(&["particle_collision.restitution=0.5"]);
+    assert_names(&errors, "particle_collision", "physics.particle_collision is not true");
+}

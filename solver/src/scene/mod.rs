@@ -41,6 +41,9 @@ pub struct Scene {
     /// `physics.noise_control = "pressure_smoothing"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pressure_smoothing: Option<PressureSmoothingParams>,
+    /// Parameters of the particle collision stage; used when `physics.particle_collision`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particle_collision: Option<CollisionParams>,
     pub numerics: Numerics,
     pub time: TimeSettings,
     #[serde(default)]
@@ -81,6 +84,10 @@ pub struct Physics {
     /// Pressure-noise control stage: `none` or `pressure_smoothing`.
     #[serde(default)]
     pub noise_control: NoiseControl,
+    /// Particle collision stage (the MPS collision model): pairs closer than a fraction
+    /// of l that still approach exchange momentum inelastically, before the pressure.
+    #[serde(default)]
+    pub particle_collision: bool,
 }
 
 /// Gravity of a given magnitude, tilted so that a flat bed becomes an incline.
@@ -152,6 +159,25 @@ pub struct PressureSmoothingParams {
     /// Blend factor α in p ← (1 − α) p + α p̄, in (0, 1].
     #[serde(default = "default_blend")]
     pub blend: f64,
+}
+
+/// Particle collision (Koshizuka's MPS collision model, as in MPS-Basic): a pair closer
+/// than `distance_spacings` l whose particles approach each other loses the approaching
+/// part of its relative velocity, (1 + e)/2 of it to each particle.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CollisionParams {
+    /// Collision distance over l, in (0, 1].
+    #[serde(default = "default_collision_distance")]
+    pub distance_spacings: f64,
+    /// Coefficient of restitution e, in [0, 1].
+    #[serde(default = "default_restitution")]
+    pub restitution: f64,
+}
+
+impl Default for CollisionParams {
+    fn default() -> Self {
+        Self { distance_spacings: default_collision_distance(), restitution: default_restitution() }
+    }
 }
 
 /// Numerical settings.
@@ -375,6 +401,12 @@ fn default_eta_max() -> f64 {
 }
 fn default_blend() -> f64 {
     0.5
+}
+fn default_collision_distance() -> f64 {
+    0.5
+}
+fn default_restitution() -> f64 {
+    0.2
 }
 fn default_support_ratio() -> f64 {
     4.0

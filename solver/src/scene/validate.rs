@@ -161,6 +161,17 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         ),
         _ => {}
     }
+    match (&scene.particle_collision, scene.physics.particle_collision) {
+        (Some(pc), true) => {
+            c.range("particle_collision.distance_spacings", pc.distance_spacings, 0.0, 1.0, true, false);
+            c.range("particle_collision.restitution", pc.restitution, 0.0, 1.0, false, false);
+        }
+        (Some(_), false) => c.fail(
+            "particle_collision",
+            "a [particle_collision] table is given but physics.particle_collision is not true",
+        ),
+        _ => {}
+    }
 
     let n = &scene.numerics;
     let l = n.particle_spacing_m;

@@ -1,6 +1,7 @@
 //! The stages of a WC-MPS step, one file per method. Each stage writes only its own
 //! particle's values, so parallel loops need no locks and are deterministic.
 
+pub mod collision;
 pub mod mu_i;
 pub mod number_density;
 pub mod pressure;

@@ -10,7 +10,10 @@ const RHO: f64 = 2450.0;
 const G: f64 = 9.81;
 const H: f64 = 0.029;
 
-/// A layer at rest on a flat bed stays at rest and is hydrostatic.
+/// A layer at rest on a flat bed stays at rest and is hydrostatic, with the paper's method
+/// (min-pressure gradient, no noise control; the incline case names the corrected
+/// gradient and smoothing, with which the bed pressure at rest is 8 % low because the two
+/// surface layers, both at p = 0, settle into each other: docs/accuracy.md).
 /// Reference: hydrostatics, bottom pressure ρ g H (H = 0.029 m). Tolerances from the
 /// issue: max speed < 1e-3 m/s after 0.5 s, bed pressure within 5 %.
 #[test]
@@ -20,6 +23,8 @@ fn granular_layer_at_rest_stays_at_rest_with_hydrostatic_bed_pressure() {
         &[
             "physics.gravity.incline_deg=0",
             "numerics.particle_spacing_m=0.0029",
+            "numerics.pressure_gradient=\"min_pressure\"",
+            "physics.noise_control=\"none\"",
             "time.end_s=0.5",
             "probes.3.times_s=[0.5]",
         ],

@@ -306,6 +306,7 @@ impl Simulation {
                     &s.solid_velocity,
                     &s.state.pressure,
                     0.5 * density * s.gravity.map_or(0.0, |g| g[0].hypot(g[1])) * l,
+                    s.scene.numerics.strain_rate_gradient,
                     &mut s.state.strain_rate[..material],
                     &mut s.confining_pressure,
                 );

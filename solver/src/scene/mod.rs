@@ -211,6 +211,10 @@ pub struct Numerics {
     /// Pressure gradient form: `min_pressure` (Koshizuka & Oka), `symmetric`, or `corrected` (first-order consistent linear part).
     #[serde(default)]
     pub pressure_gradient: PressureGradient,
+    /// Velocity gradient of the strain rate: `plain` MPS gradient or `corrected` by the
+    /// inverse moment matrix (exact for a linear velocity field on any arrangement).
+    #[serde(default)]
+    pub strain_rate_gradient: StrainRateGradient,
     /// Free-surface threshold β of n* < β n0.
     #[serde(default = "default_beta")]
     pub free_surface_beta: f64,
@@ -243,6 +247,14 @@ pub enum PressureGradient {
     MinPressure,
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
+    Corrected,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StrainRateGradient {
+    #[default]
+    Plain,
     Corrected,
 }
 

@@ -2,6 +2,7 @@
 //! particle's values, so parallel loops need no locks and are deterministic.
 
 pub mod collision;
+pub mod moment;
 pub mod mu_i;
 pub mod number_density;
 pub mod pressure;

@@ -4,14 +4,11 @@
 //! to first-order consistency (exact for a linear pressure field on any arrangement).
 
 use super::StageContext;
+use super::moment::corrected;
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
 use crate::scene::PressureGradient;
 use rayon::prelude::*;
-
-/// Smallest eigenvalue of the moment matrix (d/n0) Σ w r⊗r / r² (1 on a full lattice)
-/// below which a neighbourhood is too one-sided to correct (free surface, thin layers).
-const MIN_MOMENT_EIGENVALUE: f64 = 0.5;
 
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
 pub fn correct_velocity(
@@ -71,42 +68,4 @@ pub fn correct_velocity(
             u[1] -= coef * g[1];
         }
     });
-}
-
-/// `linear` multiplied by the inverse of the moment matrix M = (d/n0) Σ w r⊗r / r²
-/// (so that a linear field's gradient comes out exact), or unchanged where M is too
-/// close to singular.
-fn corrected(linear: [f64; 2], moment: [f64; 3], gradient_coefficient: f64) -> [f64; 2] {
-    let [a, b, c] = moment.map(|m| m * gradient_coefficient);
-    let mean = 0.5 * (a + c);
-    let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    if mean - spread < MIN_MOMENT_EIGENVALUE {
-        return linear;
-    }
-    let det = a * c - b * b;
-    [(c * linear[0] - b * linear[1]) / det, (a * linear[1] - b * linear[0]) / det]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn identity_moment_leaves_the_gradient_unchanged() {
-        let g = corrected([3.0, -2.0], [1.0, 0.0, 1.0], 1.0);
-        assert!((g[0] - 3.0).abs() < 1e-12 && (g[1] + 2.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn sheared_moment_is_inverted() {
-        // M = [[1.2, 0.1], [0.1, 0.9]]; M·[1, 2] = [1.4, 1.9].
-        let g = corrected([1.4, 1.9], [1.2, 0.1, 0.9], 1.0);
-        assert!((g[0] - 1.0).abs() < 1e-12 && (g[1] - 2.0).abs() < 1e-12, "{g:?}");
-    }
-
-    #[test]
-    fn one_sided_moment_is_not_corrected() {
-        let g = corrected([1.0, 1.0], [1.0, 0.0, 0.2], 1.0);
-        assert_eq!(g, [1.0, 1.0]);
-    }
 }

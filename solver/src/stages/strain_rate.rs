@@ -12,6 +12,8 @@
 //! grain resting on the bed carries its own weight, and so keeps its friction.
 
 use super::StageContext;
+use super::moment::corrected;
+use crate::scene::StrainRateGradient;
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
@@ -24,6 +26,7 @@ pub fn strain_rate_norm(
     velocity: &[[f64; 2]],
     pressure: &[f64],
     surface_pressure_pa: f64,
+    form: StrainRateGradient,
     out: &mut [f64],
     confining_pressure: &mut [f64],
 ) {
@@ -35,6 +38,7 @@ pub fn strain_rate_norm(
                 let i = c * CHUNK + k;
                 let (pi, ui) = (position[i], velocity[i]);
                 let mut g = [[0.0f64; 2]; 2];
+                let mut moment = [0.0; 3];
                 let (mut psum, mut wsum) = (pressure[i], 1.0);
                 for &j in ctx.neighbours.neighbours(i) {
                     let j = j as usize;
@@ -53,8 +57,16 @@ pub fn strain_rate_norm(
                             g[a][b] += du[a] * d[b] * s;
                         }
                     }
+                    moment[0] += s * d[0] * d[0];
+                    moment[1] += s * d[0] * d[1];
+                    moment[2] += s * d[1] * d[1];
                 }
-                let (exx, eyy, exy) = (2.0 * coef * g[0][0], 2.0 * coef * g[1][1], coef * (g[0][1] + g[1][0]));
+                // Velocity gradient ∇u = coef g, or (coef g) M⁻¹ row by row when corrected.
+                let mut grad = [[coef * g[0][0], coef * g[0][1]], [coef * g[1][0], coef * g[1][1]]];
+                if form == StrainRateGradient::Corrected {
+                    grad = [corrected(grad[0], moment, coef), corrected(grad[1], moment, coef)];
+                }
+                let (exx, eyy, exy) = (2.0 * grad[0][0], 2.0 * grad[1][1], grad[0][1] + grad[1][0]);
                 *slot = (0.5 * (exx * exx + eyy * eyy + 2.0 * exy * exy)).sqrt();
                 // Confined particles keep their own pressure; those at p = 0 (free surface)
                 // take the Shepard mean of their neighbourhood; no particle has less than

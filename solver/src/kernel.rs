@@ -1,14 +1,12 @@
 //! The MPS weight function w = (1 − r/re)³ and its lattice constants n0 and λ.
 
-/// Weight of a pair at distance `r` for support radius `re` (Eq. 7).
+/// Weight of a pair at distance `r` for support radius `re` (Eq. 7). Written with the
+/// reciprocal of `re` (hoisted out of loops over pairs) and without a branch, so a pair
+/// costs no division and no mispredicted jump for the list entries beyond re.
 #[inline(always)]
 pub fn weight(r: f64, re: f64) -> f64 {
-    if r < re {
-        let q = 1.0 - r / re;
-        q * q * q
-    } else {
-        0.0
-    }
+    let q = (1.0 - r * (1.0 / re)).max(0.0);
+    q * q * q
 }
 
 /// Constants of the discrete operators, computed on the initial square lattice around a

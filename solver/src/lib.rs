@@ -8,6 +8,7 @@ pub mod guards;
 pub mod kernel;
 pub mod neighbours;
 pub mod output;
+pub mod pairs;
 pub mod pipeline;
 pub mod probes;
 pub mod reduce;

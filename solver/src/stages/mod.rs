@@ -7,6 +7,7 @@ pub mod pressure;
 pub mod pressure_gradient;
 pub mod strain_rate;
 pub mod viscous;
+pub mod viscous_cg;
 pub mod wall_velocity;
 
 use crate::kernel::LatticeConstants;

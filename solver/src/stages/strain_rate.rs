@@ -10,8 +10,8 @@
 //! the confinement of the layer under it instead of an unconfined η = 0.
 
 use super::StageContext;
-use crate::kernel::weight;
 use crate::neighbours::CHUNK;
+use crate::pairs::for_each_gradient_pair;
 use rayon::prelude::*;
 
 /// Writes |ε| (1/s) and the confining pressure (Pa) of particles `0..out.len()`
@@ -33,24 +33,17 @@ pub fn strain_rate_norm(
                 let (pi, ui) = (position[i], velocity[i]);
                 let mut g = [[0.0f64; 2]; 2];
                 let (mut psum, mut wsum) = (pressure[i], 1.0);
-                for &j in ctx.neighbours.neighbours(i) {
-                    let j = j as usize;
-                    let d = ctx.space.delta(pi, position[j]);
-                    let r2 = d[0] * d[0] + d[1] * d[1];
-                    let w = weight(r2.sqrt(), re);
-                    if w == 0.0 {
-                        continue;
-                    }
-                    psum += w * pressure[j];
-                    wsum += w;
-                    let s = w / r2;
-                    let du = [velocity[j][0] - ui[0], velocity[j][1] - ui[1]];
-                    for a in 0..2 {
-                        for b in 0..2 {
-                            g[a][b] += du[a] * d[b] * s;
-                        }
-                    }
-                }
+                for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+                    // Entries beyond re have w = 0 and add exact zeros.
+                    psum += p.w * pressure[p.j];
+                    wsum += p.w;
+                    let s = p.w_over_r2;
+                    let du = [velocity[p.j][0] - ui[0], velocity[p.j][1] - ui[1]];
+                    g[0][0] += du[0] * p.d[0] * s;
+                    g[0][1] += du[0] * p.d[1] * s;
+                    g[1][0] += du[1] * p.d[0] * s;
+                    g[1][1] += du[1] * p.d[1] * s;
+                });
                 let (exx, eyy, exy) = (2.0 * coef * g[0][0], 2.0 * coef * g[1][1], coef * (g[0][1] + g[1][0]));
                 *slot = (0.5 * (exx * exx + eyy * eyy + 2.0 * exy * exy)).sqrt();
                 // Confined particles keep their own pressure; those at p = 0 (free surface)

@@ -5,17 +5,19 @@
 //! implicit system stays symmetric positive definite.
 //!
 //! Three treatments: `implicit` solves (I − Δt/ρ L) u* = ũ by Jacobi-preconditioned
-//! conjugate gradients (the system is symmetric positive definite); `substep` splits the
-//! explicit update into enough sub-steps to stay under the stability limit; `explicit` is
-//! one forward-Euler update (the time step is then bounded by the viscous limit).
+//! conjugate gradients (the system is symmetric positive definite; `viscous_cg`);
+//! `substep` splits the explicit update into enough sub-steps to stay under the
+//! stability limit; `explicit` is one forward-Euler update (the time step is then bounded
+//! by the viscous limit), done in a single neighbour pass without storing coefficients.
 
 // Rows of the compressed neighbour list are walked by entry index, which addresses the
 // list and its coefficients together.
 #![allow(clippy::needless_range_loop)]
 
 use super::StageContext;
-use crate::kernel::weight;
+use super::viscous_cg::System;
 use crate::neighbours::CHUNK;
+use crate::pairs::for_each_pair;
 use crate::reduce;
 use crate::scene::{ViscosityMean, ViscousSolver};
 use rayon::prelude::*;
@@ -38,22 +40,21 @@ pub struct Viscous {
     pub mean: ViscosityMean,
     pub tolerance: f64,
     pub max_iterations: u32,
-    coef: Vec<f64>,
-    diag: Vec<f64>,
-    r: Vec<[f64; 2]>,
-    z: Vec<[f64; 2]>,
-    p: Vec<[f64; 2]>,
-    q: Vec<[f64; 2]>,
-    /// u* − ũ of the last implicit solve, the warm start of the next.
-    previous_increment: Vec<[f64; 2]>,
+    system: System,
+    /// Velocities of the explicit update being written (the old ones are still read).
+    next: Vec<[f64; 2]>,
 }
 
-#[inline]
-fn pair_viscosity(mean: ViscosityMean, a: f64, b: f64) -> f64 {
+#[inline(always)]
+pub(super) fn pair_viscosity(mean: ViscosityMean, a: f64, b: f64) -> f64 {
     match mean {
         ViscosityMean::Arithmetic => 0.5 * (a + b),
+        // Equal viscosities (a uniform fluid, or grains at rest at the cap η_t) need no
+        // division: their mean is exactly that viscosity.
         ViscosityMean::Harmonic => {
-            if a + b > 0.0 {
+            if a == b {
+                a
+            } else if a + b > 0.0 {
                 2.0 * a * b / (a + b)
             } else {
                 0.0
@@ -73,79 +74,7 @@ pub fn explicit_limit(laplacian_max_eigenvalue: f64, kinematic_viscosity: f64) -
 
 impl Viscous {
     pub fn new(treatment: ViscousSolver, mean: ViscosityMean, tolerance: f64, max_iterations: u32) -> Self {
-        Self {
-            treatment,
-            mean,
-            tolerance,
-            max_iterations,
-            coef: Vec::new(),
-            diag: Vec::new(),
-            r: Vec::new(),
-            z: Vec::new(),
-            p: Vec::new(),
-            q: Vec::new(),
-            previous_increment: Vec::new(),
-        }
-    }
-
-    /// a_ij = scale η_ij w_ij for the rows of material particles; diag_i = Σ_j a_ij.
-    fn build(&mut self, ctx: &StageContext, position: &[[f64; 2]], viscosity: &[f64], material: usize, scale: f64) {
-        let re = ctx.support_radius();
-        let nl = ctx.neighbours;
-        let entries = nl.start[material];
-        self.coef.resize(entries, 0.0);
-        self.diag.resize(material, 0.0);
-        let mean = self.mean;
-        // Split the coefficient array into the entry ranges of each chunk of rows, so that
-        // every task writes only its own rows.
-        let mut pieces: Vec<&mut [f64]> = Vec::with_capacity(material.div_ceil(CHUNK));
-        let mut rest: &mut [f64] = &mut self.coef;
-        for c in 0..material.div_ceil(CHUNK) {
-            let rows = c * CHUNK..((c + 1) * CHUNK).min(material);
-            let (head, tail) = rest.split_at_mut(nl.start[rows.end] - nl.start[rows.start]);
-            pieces.push(head);
-            rest = tail;
-        }
-        self.diag.par_chunks_mut(CHUNK).zip(pieces).enumerate().for_each(|(c, (chunk, coef))| {
-            let offset = nl.start[c * CHUNK];
-            for (k, d) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let mut sum = 0.0;
-                for e in nl.start[i]..nl.start[i + 1] {
-                    let j = nl.index[e] as usize;
-                    let dv = ctx.space.delta(position[i], position[j]);
-                    let w = weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re);
-                    // A no-slip wall carries the material's own stress: solid neighbours
-                    // (j >= material) use the material particle's viscosity.
-                    let eta =
-                        if j < material { pair_viscosity(mean, viscosity[i], viscosity[j]) } else { viscosity[i] };
-                    let a = scale * eta * w;
-                    coef[e - offset] = a;
-                    sum += a;
-                }
-                *d = sum;
-            }
-        });
-    }
-
-    /// y = A x over material rows: y_i = (1 + diag_i) x_i − Σ_{j material} a_ij x_j.
-    fn apply(&self, nl: &crate::neighbours::NeighbourList, material: usize, x: &[[f64; 2]], y: &mut [[f64; 2]]) {
-        let coef = &self.coef;
-        let diag = &self.diag;
-        y.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-            for (k, out) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let mut s = [(1.0 + diag[i]) * x[i][0], (1.0 + diag[i]) * x[i][1]];
-                for e in nl.start[i]..nl.start[i + 1] {
-                    let j = nl.index[e] as usize;
-                    if j < material {
-                        s[0] -= coef[e] * x[j][0];
-                        s[1] -= coef[e] * x[j][1];
-                    }
-                }
-                *out = s;
-            }
-        });
+        Self { treatment, mean, tolerance, max_iterations, system: System::default(), next: Vec::new() }
     }
 
     /// Advances `velocity[..material]` (holding ũ = u + g Δt on entry) by the viscous term.
@@ -170,11 +99,20 @@ impl Viscous {
                 let eta_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v);
                 let bound = dt / density * lap * eta_max * 1.5 * ctx.lattice.n0;
                 if bound < 0.01 * self.tolerance {
-                    self.previous_increment.clear();
+                    self.system.forget_warm_start();
                     return ViscousReport { iterations: 0, relative_residual: bound, substeps: 0, converged: true };
                 }
-                self.build(ctx, position, viscosity, material, dt / density * lap);
-                self.solve(ctx, material, solid_velocity, velocity)
+                let (mean, tol, max_it) = (self.mean, self.tolerance, self.max_iterations);
+                self.system.solve(
+                    ctx,
+                    position,
+                    viscosity,
+                    material,
+                    dt / density * lap,
+                    (mean, tol, max_it),
+                    solid_velocity,
+                    velocity,
+                )
             }
             ViscousSolver::Substep | ViscousSolver::Explicit => {
                 let nu_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v) / density;
@@ -182,119 +120,58 @@ impl Viscous {
                 let substeps =
                     if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
-                self.build(ctx, position, viscosity, material, sub_dt / density * lap);
-                self.q.resize(material, [0.0; 2]);
                 for _ in 0..substeps {
-                    let (coef, nl) = (&self.coef, ctx.neighbours);
-                    let src = &velocity[..material];
-                    self.q.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-                        for (k, out) in chunk.iter_mut().enumerate() {
-                            let i = c * CHUNK + k;
-                            let mut s = src[i];
-                            for e in nl.start[i]..nl.start[i + 1] {
-                                let j = nl.index[e] as usize;
-                                let uj = if j < material { src[j] } else { solid_velocity[j] };
-                                s[0] += coef[e] * (uj[0] - src[i][0]);
-                                s[1] += coef[e] * (uj[1] - src[i][1]);
-                            }
-                            *out = s;
-                        }
-                    });
-                    velocity[..material].copy_from_slice(&self.q);
+                    self.explicit_once(
+                        ctx,
+                        position,
+                        viscosity,
+                        material,
+                        sub_dt / density * lap,
+                        solid_velocity,
+                        velocity,
+                    );
                 }
                 ViscousReport { iterations: 0, relative_residual: 0.0, substeps, converged: true }
             }
         }
     }
 
-    /// Jacobi-preconditioned CG for A u* = ũ, warm-started from ũ.
-    fn solve(
+    /// One forward-Euler update u_i += Σ_j scale η_ij w_ij (u_j − u_i) in a single pass.
+    #[allow(clippy::too_many_arguments)]
+    fn explicit_once(
         &mut self,
         ctx: &StageContext,
+        position: &[[f64; 2]],
+        viscosity: &[f64],
         material: usize,
+        scale: f64,
         solid_velocity: &[[f64; 2]],
         velocity: &mut [[f64; 2]],
-    ) -> ViscousReport {
-        let nl = ctx.neighbours;
-        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.q] {
-            v.resize(material, [0.0; 2]);
-        }
-        let x = &mut velocity[..material];
-        // Right-hand side: ũ plus the known solid velocities' share of the Laplacian.
-        let mut b = x.to_vec();
-        let coef = &self.coef;
-        b.par_iter_mut().enumerate().for_each(|(i, bi)| {
-            for e in nl.start[i]..nl.start[i + 1] {
-                let j = nl.index[e] as usize;
-                if j >= material {
-                    bi[0] += coef[e] * solid_velocity[j][0];
-                    bi[1] += coef[e] * solid_velocity[j][1];
-                }
+    ) {
+        let (re, nl, mean) = (ctx.support_radius(), ctx.neighbours, self.mean);
+        let src = &velocity[..material];
+        self.next.resize(material, [0.0; 2]);
+        self.next.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            for (k, out) in chunk.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let (pi, ui, eta_i) = (position[i], src[i], viscosity[i]);
+                let mut s = ui;
+                for_each_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
+                    // A no-slip wall carries the material's own stress: solid neighbours
+                    // (j >= material) use the material particle's viscosity. Entries
+                    // beyond re have w = 0 and add exact zeros.
+                    let (eta, uj) = if p.j < material {
+                        (pair_viscosity(mean, eta_i, viscosity[p.j]), src[p.j])
+                    } else {
+                        (eta_i, solid_velocity[p.j])
+                    };
+                    let a = scale * eta * p.w;
+                    s[0] += a * (uj[0] - ui[0]);
+                    s[1] += a * (uj[1] - ui[1]);
+                });
+                *out = s;
             }
         });
-        // Warm start: ũ plus the viscous increment of the previous step, which changes
-        // slowly; it is dropped whenever the particle set changes.
-        let tilde = x.to_vec();
-        if self.previous_increment.len() == material {
-            x.par_iter_mut().zip(&self.previous_increment).for_each(|(x, d)| {
-                x[0] += d[0];
-                x[1] += d[1];
-            });
-        }
-        let dot = |a: &[[f64; 2]], c: &[[f64; 2]]| reduce::sum(a.len(), |i| a[i][0] * c[i][0] + a[i][1] * c[i][1]);
-        let b_norm = dot(&b, &b).sqrt();
-        let mut q = std::mem::take(&mut self.q);
-        self.apply(nl, material, x, &mut q);
-        let (mut r, mut z, mut p) =
-            (std::mem::take(&mut self.r), std::mem::take(&mut self.z), std::mem::take(&mut self.p));
-        let diag = &self.diag;
-        r.par_iter_mut().zip(&q).zip(&b).for_each(|((r, q), b)| *r = [b[0] - q[0], b[1] - q[1]]);
-        let precondition = |r: &[[f64; 2]], z: &mut [[f64; 2]]| {
-            z.par_iter_mut().zip(r).zip(diag).for_each(|((z, r), d)| *z = [r[0] / (1.0 + d), r[1] / (1.0 + d)]);
-        };
-        precondition(&r, &mut z);
-        p.copy_from_slice(&z);
-        let mut rz = dot(&r, &z);
-        let mut report = ViscousReport::default();
-        let scale = if b_norm > 0.0 { b_norm } else { 1.0 };
-        let mut residual = dot(&r, &r).sqrt() / scale;
-        while residual > self.tolerance && report.iterations < self.max_iterations {
-            self.apply(nl, material, &p, &mut q);
-            let pq = dot(&p, &q);
-            if pq.is_nan() || pq <= 0.0 {
-                break;
-            }
-            let alpha = rz / pq;
-            x.par_iter_mut().zip(&p).for_each(|(x, p)| {
-                x[0] += alpha * p[0];
-                x[1] += alpha * p[1];
-            });
-            r.par_iter_mut().zip(&q).for_each(|(r, q)| {
-                r[0] -= alpha * q[0];
-                r[1] -= alpha * q[1];
-            });
-            report.iterations += 1;
-            residual = dot(&r, &r).sqrt() / scale;
-            if residual <= self.tolerance {
-                break;
-            }
-            precondition(&r, &mut z);
-            let rz_new = dot(&r, &z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            p.par_iter_mut().zip(&z).for_each(|(p, z)| {
-                p[0] = z[0] + beta * p[0];
-                p[1] = z[1] + beta * p[1];
-            });
-        }
-        report.relative_residual = residual;
-        report.converged = residual <= self.tolerance;
-        self.previous_increment.clear();
-        self.previous_increment.extend(x.iter().zip(&tilde).map(|(x, t)| [x[0] - t[0], x[1] - t[1]]));
-        self.r = r;
-        self.z = z;
-        self.p = p;
-        self.q = q;
-        report
+        velocity[..material].copy_from_slice(&self.next);
     }
 }

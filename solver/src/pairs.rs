@@ -1,0 +1,86 @@
+//! The inner pair loop shared by the stages: distances and kernel weights of a row's
+//! neighbours computed a block at a time, so the square roots run as SIMD instructions.
+
+use crate::neighbours::Space;
+
+/// Pairs whose weights are computed together.
+const BLOCK: usize = 4;
+
+/// One pair as the stages see it.
+#[derive(Clone, Copy)]
+pub struct Pair {
+    /// Offset of the entry within the row's list.
+    pub entry: usize,
+    /// Neighbour index.
+    pub j: usize,
+    /// Vector from particle i to j, m.
+    pub d: [f64; 2],
+    /// |d|², m².
+    pub r2: f64,
+    /// Kernel weight w(|d|) (the same bits as `kernel::weight`).
+    pub w: f64,
+    /// w / |d|², the weight of the gradient model, 1/m² (only where asked for, else 0).
+    pub w_over_r2: f64,
+}
+
+/// Calls `f` for every neighbour of the particle at `pi` listed in `list`, in list order.
+#[inline(always)]
+pub fn for_each_pair(space: Space, position: &[[f64; 2]], pi: [f64; 2], list: &[u32], re: f64, f: impl FnMut(Pair)) {
+    pairs::<false>(space, position, pi, list, re, f)
+}
+
+/// As `for_each_pair`, with `w_over_r2` filled in (the gradient model's weight).
+#[inline(always)]
+pub fn for_each_gradient_pair(
+    space: Space,
+    position: &[[f64; 2]],
+    pi: [f64; 2],
+    list: &[u32],
+    re: f64,
+    f: impl FnMut(Pair),
+) {
+    pairs::<true>(space, position, pi, list, re, f)
+}
+
+#[inline(always)]
+fn pairs<const GRADIENT: bool>(
+    space: Space,
+    position: &[[f64; 2]],
+    pi: [f64; 2],
+    list: &[u32],
+    re: f64,
+    mut f: impl FnMut(Pair),
+) {
+    let inv_re = 1.0 / re;
+    let blocks = list.chunks_exact(BLOCK);
+    let tail = blocks.remainder();
+    let mut entry = 0;
+    for block in blocks {
+        let (mut dx, mut dy, mut r2, mut w, mut g) =
+            ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        for k in 0..BLOCK {
+            let d = space.delta(pi, position[block[k] as usize]);
+            dx[k] = d[0];
+            dy[k] = d[1];
+        }
+        for k in 0..BLOCK {
+            r2[k] = dx[k] * dx[k] + dy[k] * dy[k];
+            let q = 1.0 - r2[k].sqrt() * inv_re;
+            let q = if q > 0.0 { q } else { 0.0 };
+            w[k] = q * q * q;
+            if GRADIENT {
+                g[k] = w[k] / r2[k];
+            }
+        }
+        for k in 0..BLOCK {
+            f(Pair { entry: entry + k, j: block[k] as usize, d: [dx[k], dy[k]], r2: r2[k], w: w[k], w_over_r2: g[k] });
+        }
+        entry += BLOCK;
+    }
+    for (k, &j) in tail.iter().enumerate() {
+        let d = space.delta(pi, position[j as usize]);
+        let r2 = d[0] * d[0] + d[1] * d[1];
+        let w = crate::kernel::weight(r2.sqrt(), re);
+        f(Pair { entry: entry + k, j: j as usize, d, r2, w, w_over_r2: if GRADIENT { w / r2 } else { 0.0 } });
+    }
+}

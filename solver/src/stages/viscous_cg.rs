@@ -1,0 +1,255 @@
+//! The implicit viscous system (I − Δt/ρ L) u* = ũ solved in increment form, A δ = L ũ
+//! with u* = ũ + δ, by Jacobi-preconditioned CG warm-started with the previous step's δ.
+//! One fused neighbour pass builds the coefficients (stored as f32), the right-hand side
+//! and the initial residual; each iteration is one matvec pass carrying its dot product
+//! and one element-wise pass carrying the others. Every reduction is summed per fixed
+//! chunk and then in chunk order, so results do not depend on the thread count.
+
+// Rows of the compressed neighbour list are walked by entry index, which addresses the
+// list and its coefficients together.
+#![allow(clippy::needless_range_loop)]
+
+use super::StageContext;
+use super::viscous::{ViscousReport, pair_viscosity};
+use crate::kernel::weight;
+use crate::neighbours::{CHUNK, NeighbourList};
+use crate::scene::ViscosityMean;
+use rayon::prelude::*;
+
+/// Matrix and CG vectors of the implicit viscous solve, kept between steps.
+#[derive(Default)]
+pub(super) struct System {
+    /// a_ij = Δt/ρ · 2D/(λ n0) · η_ij w_ij per list entry of the material rows.
+    coef: Vec<f32>,
+    /// 1 + Σ_j a_ij: the diagonal of A and the Jacobi preconditioner.
+    diag: Vec<f64>,
+    r: Vec<[f64; 2]>,
+    p: Vec<[f64; 2]>,
+    q: Vec<[f64; 2]>,
+    /// δ = u* − ũ of the last solve, the warm start of the next.
+    increment: Vec<[f64; 2]>,
+}
+
+#[inline(always)]
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Splits per-entry storage of rows `0..rows` into the entry ranges of each chunk of rows.
+fn entry_chunks<'a, T>(nl: &NeighbourList, rows: usize, mut rest: &'a mut [T]) -> Vec<&'a mut [T]> {
+    let mut pieces = Vec::with_capacity(rows.div_ceil(CHUNK));
+    for c in 0..rows.div_ceil(CHUNK) {
+        let (a, b) = (nl.start[c * CHUNK], nl.start[((c + 1) * CHUNK).min(rows)]);
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(b - a);
+        pieces.push(head);
+        rest = tail;
+    }
+    pieces
+}
+
+/// Component-wise sum of chunk partials, in chunk order.
+fn ordered_sum<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
+    let mut s = [0.0; K];
+    for p in parts {
+        for k in 0..K {
+            s[k] += p[k];
+        }
+    }
+    s
+}
+
+impl System {
+    /// Drops the warm start (the particle set changed or the solve was skipped).
+    pub fn forget_warm_start(&mut self) {
+        self.increment.clear();
+    }
+
+    /// Solves for u* and writes it over `velocity[..material]` (ũ on entry); `settings` are
+    /// the pair-viscosity mean, the relative tolerance and the iteration cap.
+    pub fn solve(
+        &mut self,
+        ctx: &StageContext,
+        position: &[[f64; 2]],
+        viscosity: &[f64],
+        material: usize,
+        scale: f64,
+        settings: (ViscosityMean, f64, u32),
+        solid_velocity: &[[f64; 2]],
+        velocity: &mut [[f64; 2]],
+    ) -> ViscousReport {
+        let (mean, tolerance, max_iterations) = settings;
+        let nl = ctx.neighbours;
+        if self.increment.len() != material {
+            self.increment.clear();
+            self.increment.resize(material, [0.0; 2]);
+        }
+        self.coef.resize(nl.start[material], 0.0);
+        self.diag.resize(material, 0.0);
+        for v in [&mut self.r, &mut self.p, &mut self.q] {
+            v.resize(material, [0.0; 2]);
+        }
+        let u = &velocity[..material];
+        let [bb, mut rr, mut rz] = self.build(ctx, position, viscosity, material, scale, mean, solid_velocity, u);
+        let scale_b = if bb > 0.0 { bb.sqrt() } else { 1.0 };
+        let mut report = ViscousReport::default();
+        let mut residual = rr.sqrt() / scale_b;
+        while residual > tolerance && report.iterations < max_iterations {
+            let pq = self.apply_p(nl, material);
+            if pq.is_nan() || pq <= 0.0 {
+                break;
+            }
+            let alpha = rz / pq;
+            let [rr_new, rz_new] = self.update(alpha);
+            rr = rr_new;
+            report.iterations += 1;
+            residual = rr.sqrt() / scale_b;
+            if residual <= tolerance {
+                break;
+            }
+            let beta = rz_new / rz;
+            rz = rz_new;
+            let (p, r, diag) = (&mut self.p, &self.r, &self.diag);
+            p.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+                for (k, p) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    *p = [r[i][0] / diag[i] + beta * p[0], r[i][1] / diag[i] + beta * p[1]];
+                }
+            });
+        }
+        report.relative_residual = residual;
+        report.converged = residual <= tolerance;
+        velocity[..material].par_chunks_mut(CHUNK).zip(self.increment.par_chunks(CHUNK)).for_each(|(u, d)| {
+            for (u, d) in u.iter_mut().zip(d) {
+                u[0] += d[0];
+                u[1] += d[1];
+            }
+        });
+        report
+    }
+
+    /// One pass over the material rows: a_ij, diag, the right-hand side L ũ and the
+    /// initial residual r = L ũ − A δ₀, z = p = r / diag. Returns (|ũ + S|², |r|², r·z),
+    /// S being the solids' share of the Laplacian (|ũ + S| is the scale of the tolerance).
+    fn build(
+        &mut self,
+        ctx: &StageContext,
+        position: &[[f64; 2]],
+        viscosity: &[f64],
+        material: usize,
+        scale: f64,
+        mean: ViscosityMean,
+        solid_velocity: &[[f64; 2]],
+        u: &[[f64; 2]],
+    ) -> [f64; 3] {
+        let (re, nl) = (ctx.support_radius(), ctx.neighbours);
+        let inc = &self.increment;
+        let coef = entry_chunks(nl, material, &mut self.coef);
+        let parts: Vec<[f64; 3]> = self
+            .diag
+            .par_chunks_mut(CHUNK)
+            .zip(self.r.par_chunks_mut(CHUNK))
+            .zip(self.p.par_chunks_mut(CHUNK))
+            .zip(coef)
+            .enumerate()
+            .map(|(c, (((diag, r), p), coef))| {
+                let offset = nl.start[c * CHUNK];
+                let mut part = [0.0; 3];
+                for k in 0..diag.len() {
+                    let i = c * CHUNK + k;
+                    let (pi, ui, eta_i) = (position[i], u[i], viscosity[i]);
+                    let (mut sum, mut lap, mut cd, mut solid) = (0.0, [0.0; 2], [0.0; 2], [0.0; 2]);
+                    for e in nl.start[i]..nl.start[i + 1] {
+                        let j = nl.index[e] as usize;
+                        let dv = ctx.space.delta(pi, position[j]);
+                        let w = weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re);
+                        // A no-slip wall carries the material's own stress: solid
+                        // neighbours (j >= material) use the material particle's viscosity.
+                        let eta = if j < material { pair_viscosity(mean, eta_i, viscosity[j]) } else { eta_i };
+                        let a32 = (scale * eta * w) as f32;
+                        coef[e - offset] = a32;
+                        let a = a32 as f64;
+                        sum += a;
+                        let uj = if j < material {
+                            cd[0] += a * inc[j][0];
+                            cd[1] += a * inc[j][1];
+                            u[j]
+                        } else {
+                            solid[0] += a * solid_velocity[j][0];
+                            solid[1] += a * solid_velocity[j][1];
+                            solid_velocity[j]
+                        };
+                        lap[0] += a * (uj[0] - ui[0]);
+                        lap[1] += a * (uj[1] - ui[1]);
+                    }
+                    let d = 1.0 + sum;
+                    diag[k] = d;
+                    let ri = [lap[0] - (d * inc[i][0] - cd[0]), lap[1] - (d * inc[i][1] - cd[1])];
+                    let zi = [ri[0] / d, ri[1] / d];
+                    r[k] = ri;
+                    p[k] = zi;
+                    let b = [ui[0] + solid[0], ui[1] + solid[1]];
+                    part[0] += dot(b, b);
+                    part[1] += dot(ri, ri);
+                    part[2] += dot(ri, zi);
+                }
+                part
+            })
+            .collect();
+        ordered_sum(&parts)
+    }
+
+    /// q = A p over material rows, q_i = diag_i p_i − Σ_{j material} a_ij p_j; returns p·q.
+    fn apply_p(&mut self, nl: &NeighbourList, material: usize) -> f64 {
+        let (coef, diag, p) = (&self.coef, &self.diag, &self.p);
+        let parts: Vec<[f64; 1]> = self
+            .q
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut pq = 0.0;
+                for (k, out) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let mut s = [diag[i] * p[i][0], diag[i] * p[i][1]];
+                    for e in nl.start[i]..nl.start[i + 1] {
+                        let j = nl.index[e] as usize;
+                        if j < material {
+                            let a = coef[e] as f64;
+                            s[0] -= a * p[j][0];
+                            s[1] -= a * p[j][1];
+                        }
+                    }
+                    *out = s;
+                    pq += dot(p[i], s);
+                }
+                [pq]
+            })
+            .collect();
+        ordered_sum(&parts)[0]
+    }
+
+    /// δ += α p, r −= α q; returns (|r|², r·z) with z = r / diag.
+    fn update(&mut self, alpha: f64) -> [f64; 2] {
+        let (p, q, diag) = (&self.p, &self.q, &self.diag);
+        let parts: Vec<[f64; 2]> = self
+            .increment
+            .par_chunks_mut(CHUNK)
+            .zip(self.r.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (inc, r))| {
+                let mut part = [0.0; 2];
+                for k in 0..inc.len() {
+                    let i = c * CHUNK + k;
+                    inc[k][0] += alpha * p[i][0];
+                    inc[k][1] += alpha * p[i][1];
+                    r[k][0] -= alpha * q[i][0];
+                    r[k][1] -= alpha * q[i][1];
+                    let z = [r[k][0] / diag[i], r[k][1] / diag[i]];
+                    part[0] += dot(r[k], r[k]);
+                    part[1] += dot(r[k], z);
+                }
+                part
+            })
+            .collect();
+        ordered_sum(&parts)
+    }
+}

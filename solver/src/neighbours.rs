@@ -45,7 +45,6 @@ pub struct NeighbourList {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
-    chunks: Vec<(Vec<usize>, Vec<u32>)>,
 }
 
 impl NeighbourList {
@@ -110,62 +109,93 @@ impl NeighbourList {
             fill[c as usize] += 1;
         }
 
+        // Two passes over the same cells: count each owner's neighbours, then fill them
+        // straight into their place in the final index (no per-chunk lists held next to
+        // it, which doubled the list's memory).
         let r2 = radius_m * radius_m;
         let periodic = space.period_x_m.is_some();
-        let cell_start = &self.cell_start;
-        let sorted = &self.sorted;
-        let cell_of = &self.cell_of;
-        let mut chunks = std::mem::take(&mut self.chunks);
-        let chunk_count = owners.div_ceil(CHUNK);
-        chunks.resize_with(chunk_count, Default::default);
-        chunks.par_iter_mut().enumerate().for_each(|(ci, (counts, list))| {
-            counts.clear();
-            list.clear();
-            for i in ci * CHUNK..((ci + 1) * CHUNK).min(owners) {
-                let before = list.len();
-                let c = cell_of[i] as usize;
-                let (cx, cy) = ((c % nx) as i64, (c / nx) as i64);
-                let pi = position[i];
-                for dy in -1..=1i64 {
-                    let y = cy + dy;
-                    if y < 0 || y >= ny as i64 {
-                        continue;
-                    }
-                    for dx in -1..=1i64 {
-                        let mut x = cx + dx;
-                        // Validation keeps periodic domains at least 3 cells wide, so the
-                        // wrapped cells are distinct.
-                        if periodic {
-                            x = x.rem_euclid(nx as i64);
-                        } else if x < 0 || x >= nx as i64 {
-                            continue;
-                        }
-                        let cell = (y as usize) * nx + x as usize;
-                        for &j in &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize] {
-                            if j as usize == i || (i >= material && j as usize >= material) {
-                                continue;
-                            }
-                            let d = space.delta(pi, position[j as usize]);
-                            if d[0] * d[0] + d[1] * d[1] < r2 {
-                                list.push(j);
-                            }
-                        }
-                    }
-                }
-                counts.push(list.len() - before);
+        let (cell_start, sorted, cell_of) = (&self.cell_start, &self.sorted, &self.cell_of);
+        let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, cell_of };
+        self.start.clear();
+        self.start.resize(owners + 1, 0);
+        self.start[1..].par_chunks_mut(CHUNK).enumerate().for_each(|(c, counts)| {
+            for (k, n) in counts.iter_mut().enumerate() {
+                let mut count = 0;
+                grid.visit(c * CHUNK + k, |_| count += 1);
+                *n = count;
             }
         });
-        self.start.clear();
-        self.start.reserve(owners + 1);
-        self.start.push(0);
-        self.index.clear();
-        for (counts, list) in &chunks {
-            for c in counts {
-                let last = *self.start.last().unwrap();
-                self.start.push(last + c);
-            }
-            self.index.extend_from_slice(list);
+        for i in 0..owners {
+            self.start[i + 1] += self.start[i];
         }
-        self.chunks = chunks;
+        self.index.clear();
+        self.index.resize(self.start[owners], 0);
+        let start = &self.start;
+        let mut pieces: Vec<&mut [u32]> = Vec::with_capacity(owners.div_ceil(CHUNK));
+        let mut rest: &mut [u32] = &mut self.index;
+        for c in 0..owners.div_ceil(CHUNK) {
+            let (head, tail) =
+                std::mem::take(&mut rest).split_at_mut(start[((c + 1) * CHUNK).min(owners)] - start[c * CHUNK]);
+            pieces.push(head);
+            rest = tail;
+        }
+        pieces.into_par_iter().enumerate().for_each(|(c, piece)| {
+            let mut at = 0;
+            for i in c * CHUNK..((c + 1) * CHUNK).min(owners) {
+                grid.visit(i, |j| {
+                    piece[at] = j;
+                    at += 1;
+                });
+            }
+        });
+    }
+}
+
+/// The cell grid of one build, borrowed.
+struct Grid<'a> {
+    nx: usize,
+    ny: usize,
+    periodic: bool,
+    r2: f64,
+    material: usize,
+    position: &'a [[f64; 2]],
+    space: Space,
+    cell_start: &'a [u32],
+    sorted: &'a [u32],
+    cell_of: &'a [u32],
+}
+
+impl Grid<'_> {
+    /// Calls `found(j)` for each neighbour j of `i` within the radius, in cell order (wall
+    /// particles get material neighbours only).
+    #[inline(always)]
+    fn visit(&self, i: usize, mut found: impl FnMut(u32)) {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let c = self.cell_of[i] as usize;
+        let (cx, cy) = ((c % self.nx) as i64, (c / self.nx) as i64);
+        let pi = self.position[i];
+        let wall = i >= self.material;
+        for y in (cy - 1).max(0)..=(cy + 1).min(ny - 1) {
+            for dx in -1..=1i64 {
+                let mut x = cx + dx;
+                // Validation keeps periodic domains at least 3 cells wide, so the wrapped
+                // cells are distinct.
+                if self.periodic {
+                    x = x.rem_euclid(nx);
+                } else if x < 0 || x >= nx {
+                    continue;
+                }
+                let cell = (y as usize) * self.nx + x as usize;
+                for &j in &self.sorted[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize] {
+                    if j as usize == i || (wall && j as usize >= self.material) {
+                        continue;
+                    }
+                    let d = self.space.delta(pi, self.position[j as usize]);
+                    if d[0] * d[0] + d[1] * d[1] < self.r2 {
+                        found(j);
+                    }
+                }
+            }
+        }
     }
 }

@@ -3,7 +3,6 @@
 
 use crate::scene::Field;
 use crate::state::State;
-use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 
@@ -38,61 +37,60 @@ pub fn field_name(field: Field) -> &'static str {
     }
 }
 
-/// Writes one snapshot as an ASCII VTU file.
+/// Writes one snapshot as an ASCII VTU file, streamed (no copy of the text in memory).
 pub fn write_vtu(path: &Path, state: &State, fields: &[Field]) -> std::io::Result<()> {
     let n = state.len();
-    let mut s = String::with_capacity(n * 64);
-    s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
-    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
-    s.push_str("<PointData>\n");
-    s.push_str("<DataArray type=\"UInt8\" Name=\"kind\" format=\"ascii\">\n");
+    let mut s = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
+    s.write_all(b"<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n")?;
+    writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">")?;
+    s.write_all(b"<PointData>\n")?;
+    s.write_all(b"<DataArray type=\"UInt8\" Name=\"kind\" format=\"ascii\">\n")?;
     for k in &state.kind {
-        let _ = write!(s, "{} ", *k as u8);
+        write!(s, "{} ", *k as u8)?;
     }
-    s.push_str("\n</DataArray>\n");
+    s.write_all(b"\n</DataArray>\n")?;
     for &f in fields {
         if let Some((components, values)) = field_values(state, f) {
             let vtk_components = if components == 2 { 3 } else { 1 };
-            let _ = writeln!(
+            writeln!(
                 s,
                 "<DataArray type=\"Float32\" Name=\"{}\" NumberOfComponents=\"{vtk_components}\" format=\"ascii\">",
                 field_name(f)
-            );
+            )?;
             for (i, v) in values.iter().enumerate() {
-                let _ = write!(s, "{v} ");
+                write!(s, "{v} ")?;
                 if components == 2 && i % 2 == 1 {
-                    s.push_str("0 ");
+                    s.write_all(b"0 ")?;
                 }
             }
-            s.push_str("\n</DataArray>\n");
+            s.write_all(b"\n</DataArray>\n")?;
         }
     }
-    s.push_str("</PointData>\n<Points>\n<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    s.write_all(b"</PointData>\n<Points>\n<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\n")?;
     for p in &state.position {
-        let _ = write!(s, "{} {} 0 ", p[0] as f32, p[1] as f32);
+        write!(s, "{} {} 0 ", p[0] as f32, p[1] as f32)?;
     }
-    s.push_str(
-        "\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n",
-    );
+    s.write_all(
+        b"\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n",
+    )?;
     for i in 0..n {
-        let _ = write!(s, "{i} ");
+        write!(s, "{i} ")?;
     }
-    s.push_str("\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n");
+    s.write_all(b"\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n")?;
     for i in 1..=n {
-        let _ = write!(s, "{i} ");
+        write!(s, "{i} ")?;
     }
-    s.push_str("\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    s.write_all(b"\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n")?;
     for _ in 0..n {
-        s.push_str("1 ");
+        s.write_all(b"1 ")?;
     }
-    s.push_str("\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    f.write_all(s.as_bytes())?;
-    f.flush()
+    s.write_all(b"\n</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")?;
+    s.flush()
 }
 
 /// Writes the .pvd collection listing snapshot files (relative paths) and their times.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> {
+    use std::fmt::Write as _;
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n<Collection>\n",
     );

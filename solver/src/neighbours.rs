@@ -52,6 +52,19 @@ impl NeighbourList {
         &self.index[self.start[i]..self.start[i + 1]]
     }
 
+    /// Splits per-entry storage of rows `0..rows` into the entry ranges of each chunk of
+    /// `CHUNK` rows, so that parallel tasks each write only their own rows' entries.
+    pub fn entry_chunks_mut<'a, T>(&self, rows: usize, mut rest: &'a mut [T]) -> Vec<&'a mut [T]> {
+        let mut pieces = Vec::with_capacity(rows.div_ceil(CHUNK));
+        for c in 0..rows.div_ceil(CHUNK) {
+            let (a, b) = (self.start[c * CHUNK], self.start[((c + 1) * CHUNK).min(rows)]);
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(b - a);
+            pieces.push(head);
+            rest = tail;
+        }
+        pieces
+    }
+
     /// Mean neighbour count of the first `count` particles (the material ones).
     pub fn mean_count(&self, count: usize) -> f64 {
         if count == 0 || self.start.len() <= count { 0.0 } else { self.start[count] as f64 / count as f64 }
@@ -130,15 +143,8 @@ impl NeighbourList {
         }
         self.index.clear();
         self.index.resize(self.start[owners], 0);
-        let start = &self.start;
-        let mut pieces: Vec<&mut [u32]> = Vec::with_capacity(owners.div_ceil(CHUNK));
-        let mut rest: &mut [u32] = &mut self.index;
-        for c in 0..owners.div_ceil(CHUNK) {
-            let (head, tail) =
-                std::mem::take(&mut rest).split_at_mut(start[((c + 1) * CHUNK).min(owners)] - start[c * CHUNK]);
-            pieces.push(head);
-            rest = tail;
-        }
+        let mut index = std::mem::take(&mut self.index);
+        let pieces = self.entry_chunks_mut(owners, &mut index);
         pieces.into_par_iter().enumerate().for_each(|(c, piece)| {
             let mut at = 0;
             for i in c * CHUNK..((c + 1) * CHUNK).min(owners) {
@@ -148,6 +154,7 @@ impl NeighbourList {
                 });
             }
         });
+        self.index = index;
     }
 }
 

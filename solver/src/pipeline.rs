@@ -287,6 +287,7 @@ impl Simulation {
             self.timed(T_STRAIN, |s| {
                 let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
                 s.confining_pressure.resize(material, 0.0);
+                let entries = s.neighbours.start[material];
                 strain_rate::strain_rate_norm(
                     &ctx,
                     &s.state.position,
@@ -294,6 +295,7 @@ impl Simulation {
                     &s.state.pressure,
                     &mut s.state.strain_rate[..material],
                     &mut s.confining_pressure,
+                    s.viscous.as_mut().and_then(|v| v.weight_buffer(entries)),
                 );
             });
             self.timed(T_RHEOLOGY, |s| {

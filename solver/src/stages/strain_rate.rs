@@ -15,7 +15,8 @@ use crate::pairs::for_each_gradient_pair;
 use rayon::prelude::*;
 
 /// Writes |ε| (1/s) and the confining pressure (Pa) of particles `0..out.len()`
-/// (material and wall particles).
+/// (material and wall particles), and where asked the kernel weight of each of their list
+/// entries (for the viscous build at the same positions).
 pub fn strain_rate_norm(
     ctx: &StageContext,
     position: &[[f64; 2]],
@@ -23,17 +24,29 @@ pub fn strain_rate_norm(
     pressure: &[f64],
     out: &mut [f64],
     confining_pressure: &mut [f64],
+    weights: Option<&mut [f32]>,
 ) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient();
-    out.par_chunks_mut(CHUNK).zip(confining_pressure.par_chunks_mut(CHUNK)).enumerate().for_each(
-        |(c, (chunk, pbar))| {
+    let nl = ctx.neighbours;
+    let chunks = out.len().div_ceil(CHUNK);
+    let weights: Vec<Option<&mut [f32]>> = match weights {
+        Some(w) => nl.entry_chunks_mut(out.len(), w).into_iter().map(Some).collect(),
+        None => (0..chunks).map(|_| None).collect(),
+    };
+    out.par_chunks_mut(CHUNK).zip(confining_pressure.par_chunks_mut(CHUNK)).zip(weights).enumerate().for_each(
+        |(c, ((chunk, pbar), mut weights))| {
+            let offset = nl.start[c * CHUNK];
             for (k, slot) in chunk.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
                 let (pi, ui) = (position[i], velocity[i]);
                 let mut g = [[0.0f64; 2]; 2];
                 let (mut psum, mut wsum) = (pressure[i], 1.0);
-                for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+                let row = nl.start[i] - offset;
+                for_each_gradient_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
+                    if let Some(w) = weights.as_deref_mut() {
+                        w[row + p.entry] = p.w as f32;
+                    }
                     // Entries beyond re have w = 0 and add exact zeros.
                     psum += p.w * pressure[p.j];
                     wsum += p.w;

@@ -77,6 +77,12 @@ impl Viscous {
         Self { treatment, mean, tolerance, max_iterations, system: System::default(), next: Vec::new() }
     }
 
+    /// Storage for this step's kernel weights of the material rows' list entries, when the
+    /// implicit build can use them (the strain-rate pass writes them at the same positions).
+    pub fn weight_buffer(&mut self, entries: usize) -> Option<&mut [f32]> {
+        (self.treatment == ViscousSolver::Implicit).then(|| self.system.weight_buffer(entries))
+    }
+
     /// Advances `velocity[..material]` (holding ũ = u + g Δt on entry) by the viscous term.
     pub fn advance(
         &mut self,

@@ -19,32 +19,26 @@ use rayon::prelude::*;
 /// Matrix and CG vectors of the implicit viscous solve, kept between steps.
 #[derive(Default)]
 pub(super) struct System {
-    /// a_ij = Δt/ρ · 2D/(λ n0) · η_ij w_ij per list entry of the material rows.
+    /// a_ij = Δt/ρ · 2D/(λ n0) · η_ij w_ij per list entry of the material rows (0 for a
+    /// solid j once the build has moved its share to the right-hand side).
     coef: Vec<f32>,
     /// 1 + Σ_j a_ij: the diagonal of A and the Jacobi preconditioner.
     diag: Vec<f64>,
     r: Vec<[f64; 2]>,
     p: Vec<[f64; 2]>,
     q: Vec<[f64; 2]>,
-    /// δ = u* − ũ of the last solve, the warm start of the next.
+    /// δ = u* − ũ of the last solve; during a solve, the iterate.
     increment: Vec<[f64; 2]>,
+    /// δ of the solve before the last: the warm start is extrapolated, 2 δ₁ − δ₂.
+    before: Vec<[f64; 2]>,
+    /// `coef` holds this step's kernel weights w_ij (written by the strain-rate pass at the
+    /// same positions), so the build need not recompute them.
+    stored_weights: bool,
 }
 
 #[inline(always)]
 fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
-}
-
-/// Splits per-entry storage of rows `0..rows` into the entry ranges of each chunk of rows.
-fn entry_chunks<'a, T>(nl: &NeighbourList, rows: usize, mut rest: &'a mut [T]) -> Vec<&'a mut [T]> {
-    let mut pieces = Vec::with_capacity(rows.div_ceil(CHUNK));
-    for c in 0..rows.div_ceil(CHUNK) {
-        let (a, b) = (nl.start[c * CHUNK], nl.start[((c + 1) * CHUNK).min(rows)]);
-        let (head, tail) = std::mem::take(&mut rest).split_at_mut(b - a);
-        pieces.push(head);
-        rest = tail;
-    }
-    pieces
 }
 
 /// Component-wise sum of chunk partials, in chunk order.
@@ -59,9 +53,18 @@ fn ordered_sum<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
 }
 
 impl System {
+    /// Per-entry storage of the material rows for the kernel weights of this step, which
+    /// the build then reads instead of recomputing distances.
+    pub fn weight_buffer(&mut self, entries: usize) -> &mut [f32] {
+        self.coef.resize(entries, 0.0);
+        self.stored_weights = true;
+        &mut self.coef
+    }
+
     /// Drops the warm start (the particle set changed or the solve was skipped).
     pub fn forget_warm_start(&mut self) {
         self.increment.clear();
+        self.before.clear();
     }
 
     /// Solves for u* and writes it over `velocity[..material]` (ũ on entry); `settings` are
@@ -80,8 +83,20 @@ impl System {
         let (mean, tolerance, max_iterations) = settings;
         let nl = ctx.neighbours;
         if self.increment.len() != material {
-            self.increment.clear();
+            self.forget_warm_start();
             self.increment.resize(material, [0.0; 2]);
+        } else if self.before.len() != material {
+            self.before.clone_from(&self.increment);
+        } else {
+            // The increment changes smoothly from step to step: start from its linear
+            // extrapolation, 2 δ₁ − δ₂.
+            self.increment.par_chunks_mut(CHUNK).zip(self.before.par_chunks_mut(CHUNK)).for_each(|(d1, d2)| {
+                for (d1, d2) in d1.iter_mut().zip(d2) {
+                    let last = *d1;
+                    *d1 = [2.0 * last[0] - d2[0], 2.0 * last[1] - d2[1]];
+                    *d2 = last;
+                }
+            });
         }
         self.coef.resize(nl.start[material], 0.0);
         self.diag.resize(material, 0.0);
@@ -143,7 +158,8 @@ impl System {
     ) -> [f64; 3] {
         let (re, nl) = (ctx.support_radius(), ctx.neighbours);
         let inc = &self.increment;
-        let coef = entry_chunks(nl, material, &mut self.coef);
+        let coef = nl.entry_chunks_mut(material, &mut self.coef);
+        let stored = std::mem::take(&mut self.stored_weights);
         let parts: Vec<[f64; 3]> = self
             .diag
             .par_chunks_mut(CHUNK)
@@ -160,13 +176,17 @@ impl System {
                     let (mut sum, mut lap, mut cd, mut solid) = (0.0, [0.0; 2], [0.0; 2], [0.0; 2]);
                     for e in nl.start[i]..nl.start[i + 1] {
                         let j = nl.index[e] as usize;
-                        let dv = ctx.space.delta(pi, position[j]);
-                        let w = weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re);
+                        let w = if stored {
+                            coef[e - offset] as f64
+                        } else {
+                            let dv = ctx.space.delta(pi, position[j]);
+                            weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re)
+                        };
                         // A no-slip wall carries the material's own stress: solid
                         // neighbours (j >= material) use the material particle's viscosity.
                         let eta = if j < material { pair_viscosity(mean, eta_i, viscosity[j]) } else { eta_i };
                         let a32 = (scale * eta * w) as f32;
-                        coef[e - offset] = a32;
+                        coef[e - offset] = if j < material { a32 } else { 0.0 };
                         let a = a32 as f64;
                         sum += a;
                         let uj = if j < material {
@@ -209,15 +229,28 @@ impl System {
                 let mut pq = 0.0;
                 for (k, out) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let mut s = [diag[i] * p[i][0], diag[i] * p[i][1]];
-                    for e in nl.start[i]..nl.start[i + 1] {
-                        let j = nl.index[e] as usize;
-                        if j < material {
-                            let a = coef[e] as f64;
-                            s[0] -= a * p[j][0];
-                            s[1] -= a * p[j][1];
-                        }
+                    // Solid entries hold a_ij = 0 (their share is in the right-hand side):
+                    // they are read as zeros against the last material p, without a branch.
+                    // Two partial sums per component halve the dependency chain.
+                    let (row, last) = (nl.start[i]..nl.start[i + 1], material - 1);
+                    let (mut even, mut odd) = ([0.0; 2], [0.0; 2]);
+                    let pairs = row.len() / 2;
+                    for k in 0..pairs {
+                        let (e0, e1) = (row.start + 2 * k, row.start + 2 * k + 1);
+                        let (a0, a1) = (coef[e0] as f64, coef[e1] as f64);
+                        let (p0, p1) = (p[(nl.index[e0] as usize).min(last)], p[(nl.index[e1] as usize).min(last)]);
+                        even[0] += a0 * p0[0];
+                        even[1] += a0 * p0[1];
+                        odd[0] += a1 * p1[0];
+                        odd[1] += a1 * p1[1];
                     }
+                    if row.len() % 2 == 1 {
+                        let e = row.end - 1;
+                        let (a, pj) = (coef[e] as f64, p[(nl.index[e] as usize).min(last)]);
+                        even[0] += a * pj[0];
+                        even[1] += a * pj[1];
+                    }
+                    let s = [diag[i] * p[i][0] - (even[0] + odd[0]), diag[i] * p[i][1] - (even[1] + odd[1])];
                     *out = s;
                     pq += dot(p[i], s);
                 }

@@ -31,14 +31,16 @@ impl Space {
     }
 }
 
-/// Neighbour lists of the particles `0..owners` in compressed-row form: neighbours of `i`
-/// are `index[start[i]..start[i + 1]]`. Material particles (`0..material`) list every
+/// Neighbour lists of the particles `0..owners` in compressed-row form: entries
+/// `start[i]..start[i + 1]` of the concatenated list are the neighbours of `i`, stored as
+/// one block per chunk of `CHUNK` rows (each filled by its own task, never copied). Material particles (`0..material`) list every
 /// neighbour; wall particles (`material..owners`) list only material neighbours, which is
 /// all their stages (no-slip velocity, pressure extrapolation) read.
 #[derive(Debug, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
-    pub index: Vec<u32>,
+    /// The entries of rows `c CHUNK..(c + 1) CHUNK`, for each chunk c.
+    blocks: Vec<Vec<u32>>,
     /// Search radius the list was built with (re + skin), m.
     pub radius_m: f64,
     // Scratch of the cell sort, kept to avoid allocating every step.
@@ -49,7 +51,8 @@ pub struct NeighbourList {
 
 impl NeighbourList {
     pub fn neighbours(&self, i: usize) -> &[u32] {
-        &self.index[self.start[i]..self.start[i + 1]]
+        let base = self.start[i - i % CHUNK];
+        &self.blocks[i / CHUNK][self.start[i] - base..self.start[i + 1] - base]
     }
 
     /// Splits per-entry storage of rows `0..rows` into the entry ranges of each chunk of
@@ -122,39 +125,32 @@ impl NeighbourList {
             fill[c as usize] += 1;
         }
 
-        // Two passes over the same cells: count each owner's neighbours, then fill them
-        // straight into their place in the final index (no per-chunk lists held next to
-        // it, which doubled the list's memory).
+        // Each chunk of rows fills its own block, kept from build to build; no final
+        // concatenated copy is made (it held the list twice at the peak).
         let r2 = radius_m * radius_m;
         let periodic = space.period_x_m.is_some();
         let (cell_start, sorted, cell_of) = (&self.cell_start, &self.sorted, &self.cell_of);
         let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, cell_of };
         self.start.clear();
         self.start.resize(owners + 1, 0);
-        self.start[1..].par_chunks_mut(CHUNK).enumerate().for_each(|(c, counts)| {
-            for (k, n) in counts.iter_mut().enumerate() {
-                let mut count = 0;
-                grid.visit(c * CHUNK + k, |_| count += 1);
-                *n = count;
-            }
-        });
+        self.blocks.resize_with(owners.div_ceil(CHUNK), Vec::new);
+        self.blocks.par_iter_mut().zip(self.start[1..].par_chunks_mut(CHUNK)).enumerate().for_each(
+            |(c, (block, counts))| {
+                block.clear();
+                for (k, n) in counts.iter_mut().enumerate() {
+                    let before = block.len();
+                    grid.visit(c * CHUNK + k, |j| block.push(j));
+                    *n = block.len() - before;
+                }
+                // Bound the slack that doubling growth leaves (at most 1/8 of the block).
+                if block.capacity() > block.len() + block.len() / 8 {
+                    block.shrink_to(block.len() + block.len() / 16);
+                }
+            },
+        );
         for i in 0..owners {
             self.start[i + 1] += self.start[i];
         }
-        self.index.clear();
-        self.index.resize(self.start[owners], 0);
-        let mut index = std::mem::take(&mut self.index);
-        let pieces = self.entry_chunks_mut(owners, &mut index);
-        pieces.into_par_iter().enumerate().for_each(|(c, piece)| {
-            let mut at = 0;
-            for i in c * CHUNK..((c + 1) * CHUNK).min(owners) {
-                grid.visit(i, |j| {
-                    piece[at] = j;
-                    at += 1;
-                });
-            }
-        });
-        self.index = index;
     }
 }
 

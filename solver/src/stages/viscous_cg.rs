@@ -174,8 +174,9 @@ impl System {
                     let i = c * CHUNK + k;
                     let (pi, ui, eta_i) = (position[i], u[i], viscosity[i]);
                     let (mut sum, mut lap, mut cd, mut solid) = (0.0, [0.0; 2], [0.0; 2], [0.0; 2]);
+                    let list = nl.neighbours(i);
                     for e in nl.start[i]..nl.start[i + 1] {
-                        let j = nl.index[e] as usize;
+                        let j = list[e - nl.start[i]] as usize;
                         let w = if stored {
                             coef[e - offset] as f64
                         } else {
@@ -232,21 +233,19 @@ impl System {
                     // Solid entries hold a_ij = 0 (their share is in the right-hand side):
                     // they are read as zeros against the last material p, without a branch.
                     // Two partial sums per component halve the dependency chain.
-                    let (row, last) = (nl.start[i]..nl.start[i + 1], material - 1);
+                    let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
                     let (mut even, mut odd) = ([0.0; 2], [0.0; 2]);
-                    let pairs = row.len() / 2;
-                    for k in 0..pairs {
-                        let (e0, e1) = (row.start + 2 * k, row.start + 2 * k + 1);
-                        let (a0, a1) = (coef[e0] as f64, coef[e1] as f64);
-                        let (p0, p1) = (p[(nl.index[e0] as usize).min(last)], p[(nl.index[e1] as usize).min(last)]);
+                    let (pairs, tail) = list.as_chunks::<2>();
+                    for (k, jj) in pairs.iter().enumerate() {
+                        let (a0, a1) = (coef[e0 + 2 * k] as f64, coef[e0 + 2 * k + 1] as f64);
+                        let (p0, p1) = (p[(jj[0] as usize).min(last)], p[(jj[1] as usize).min(last)]);
                         even[0] += a0 * p0[0];
                         even[1] += a0 * p0[1];
                         odd[0] += a1 * p1[0];
                         odd[1] += a1 * p1[1];
                     }
-                    if row.len() % 2 == 1 {
-                        let e = row.end - 1;
-                        let (a, pj) = (coef[e] as f64, p[(nl.index[e] as usize).min(last)]);
+                    if let [j] = tail {
+                        let (a, pj) = (coef[e0 + list.len() - 1] as f64, p[(*j as usize).min(last)]);
                         even[0] += a * pj[0];
                         even[1] += a * pj[1];
                     }

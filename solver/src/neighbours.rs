@@ -31,26 +31,41 @@ impl Space {
     }
 }
 
-/// Neighbour lists of the particles `0..owners` in compressed-row form: neighbours of `i`
-/// are `index[start[i]..start[i + 1]]`. Material particles (`0..material`) list every
+/// Neighbour lists of the particles `0..owners` in compressed-row form: entries
+/// `start[i]..start[i + 1]` of the concatenated list are the neighbours of `i`, stored as
+/// one block per chunk of `CHUNK` rows (each filled by its own task, never copied). Material particles (`0..material`) list every
 /// neighbour; wall particles (`material..owners`) list only material neighbours, which is
 /// all their stages (no-slip velocity, pressure extrapolation) read.
 #[derive(Debug, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
-    pub index: Vec<u32>,
+    /// The entries of rows `c CHUNK..(c + 1) CHUNK`, for each chunk c.
+    blocks: Vec<Vec<u32>>,
     /// Search radius the list was built with (re + skin), m.
     pub radius_m: f64,
     // Scratch of the cell sort, kept to avoid allocating every step.
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
-    chunks: Vec<(Vec<usize>, Vec<u32>)>,
 }
 
 impl NeighbourList {
     pub fn neighbours(&self, i: usize) -> &[u32] {
-        &self.index[self.start[i]..self.start[i + 1]]
+        let base = self.start[i - i % CHUNK];
+        &self.blocks[i / CHUNK][self.start[i] - base..self.start[i + 1] - base]
+    }
+
+    /// Splits per-entry storage of rows `0..rows` into the entry ranges of each chunk of
+    /// `CHUNK` rows, so that parallel tasks each write only their own rows' entries.
+    pub fn entry_chunks_mut<'a, T>(&self, rows: usize, mut rest: &'a mut [T]) -> Vec<&'a mut [T]> {
+        let mut pieces = Vec::with_capacity(rows.div_ceil(CHUNK));
+        for c in 0..rows.div_ceil(CHUNK) {
+            let (a, b) = (self.start[c * CHUNK], self.start[((c + 1) * CHUNK).min(rows)]);
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(b - a);
+            pieces.push(head);
+            rest = tail;
+        }
+        pieces
     }
 
     /// Mean neighbour count of the first `count` particles (the material ones).
@@ -110,62 +125,80 @@ impl NeighbourList {
             fill[c as usize] += 1;
         }
 
+        // Each chunk of rows fills its own block, kept from build to build; no final
+        // concatenated copy is made (it held the list twice at the peak).
         let r2 = radius_m * radius_m;
         let periodic = space.period_x_m.is_some();
-        let cell_start = &self.cell_start;
-        let sorted = &self.sorted;
-        let cell_of = &self.cell_of;
-        let mut chunks = std::mem::take(&mut self.chunks);
-        let chunk_count = owners.div_ceil(CHUNK);
-        chunks.resize_with(chunk_count, Default::default);
-        chunks.par_iter_mut().enumerate().for_each(|(ci, (counts, list))| {
-            counts.clear();
-            list.clear();
-            for i in ci * CHUNK..((ci + 1) * CHUNK).min(owners) {
-                let before = list.len();
-                let c = cell_of[i] as usize;
-                let (cx, cy) = ((c % nx) as i64, (c / nx) as i64);
-                let pi = position[i];
-                for dy in -1..=1i64 {
-                    let y = cy + dy;
-                    if y < 0 || y >= ny as i64 {
+        let (cell_start, sorted, cell_of) = (&self.cell_start, &self.sorted, &self.cell_of);
+        let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, cell_of };
+        self.start.clear();
+        self.start.resize(owners + 1, 0);
+        self.blocks.resize_with(owners.div_ceil(CHUNK), Vec::new);
+        self.blocks.par_iter_mut().zip(self.start[1..].par_chunks_mut(CHUNK)).enumerate().for_each(
+            |(c, (block, counts))| {
+                block.clear();
+                for (k, n) in counts.iter_mut().enumerate() {
+                    let before = block.len();
+                    grid.visit(c * CHUNK + k, |j| block.push(j));
+                    *n = block.len() - before;
+                }
+                // Bound the slack that doubling growth leaves (at most 1/8 of the block).
+                if block.capacity() > block.len() + block.len() / 8 {
+                    block.shrink_to(block.len() + block.len() / 16);
+                }
+            },
+        );
+        for i in 0..owners {
+            self.start[i + 1] += self.start[i];
+        }
+    }
+}
+
+/// The cell grid of one build, borrowed.
+struct Grid<'a> {
+    nx: usize,
+    ny: usize,
+    periodic: bool,
+    r2: f64,
+    material: usize,
+    position: &'a [[f64; 2]],
+    space: Space,
+    cell_start: &'a [u32],
+    sorted: &'a [u32],
+    cell_of: &'a [u32],
+}
+
+impl Grid<'_> {
+    /// Calls `found(j)` for each neighbour j of `i` within the radius, in cell order (wall
+    /// particles get material neighbours only).
+    #[inline(always)]
+    fn visit(&self, i: usize, mut found: impl FnMut(u32)) {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let c = self.cell_of[i] as usize;
+        let (cx, cy) = ((c % self.nx) as i64, (c / self.nx) as i64);
+        let pi = self.position[i];
+        let wall = i >= self.material;
+        for y in (cy - 1).max(0)..=(cy + 1).min(ny - 1) {
+            for dx in -1..=1i64 {
+                let mut x = cx + dx;
+                // Validation keeps periodic domains at least 3 cells wide, so the wrapped
+                // cells are distinct.
+                if self.periodic {
+                    x = x.rem_euclid(nx);
+                } else if x < 0 || x >= nx {
+                    continue;
+                }
+                let cell = (y as usize) * self.nx + x as usize;
+                for &j in &self.sorted[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize] {
+                    if j as usize == i || (wall && j as usize >= self.material) {
                         continue;
                     }
-                    for dx in -1..=1i64 {
-                        let mut x = cx + dx;
-                        // Validation keeps periodic domains at least 3 cells wide, so the
-                        // wrapped cells are distinct.
-                        if periodic {
-                            x = x.rem_euclid(nx as i64);
-                        } else if x < 0 || x >= nx as i64 {
-                            continue;
-                        }
-                        let cell = (y as usize) * nx + x as usize;
-                        for &j in &sorted[cell_start[cell] as usize..cell_start[cell + 1] as usize] {
-                            if j as usize == i || (i >= material && j as usize >= material) {
-                                continue;
-                            }
-                            let d = space.delta(pi, position[j as usize]);
-                            if d[0] * d[0] + d[1] * d[1] < r2 {
-                                list.push(j);
-                            }
-                        }
+                    let d = self.space.delta(pi, self.position[j as usize]);
+                    if d[0] * d[0] + d[1] * d[1] < self.r2 {
+                        found(j);
                     }
                 }
-                counts.push(list.len() - before);
             }
-        });
-        self.start.clear();
-        self.start.reserve(owners + 1);
-        self.start.push(0);
-        self.index.clear();
-        for (counts, list) in &chunks {
-            for c in counts {
-                let last = *self.start.last().unwrap();
-                self.start.push(last + c);
-            }
-            self.index.extend_from_slice(list);
         }
-        self.chunks = chunks;
     }
 }

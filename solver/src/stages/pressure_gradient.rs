@@ -5,8 +5,8 @@
 
 use super::StageContext;
 use super::moment::corrected;
-use crate::kernel::weight;
 use crate::neighbours::CHUNK;
+use crate::pairs::for_each_gradient_pair;
 use crate::scene::PressureGradient;
 use rayon::prelude::*;
 
@@ -22,6 +22,7 @@ pub fn correct_velocity(
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
+    let with_moment = form == PressureGradient::Corrected;
     velocity.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
@@ -31,24 +32,24 @@ pub fn correct_velocity(
             let mut direction = [0.0; 2];
             let mut moment = [0.0; 3];
             let mut min_pressure = pressure[i];
-            for &j in ctx.neighbours.neighbours(i) {
-                let d = ctx.space.delta(pi, position[j as usize]);
-                let r2 = d[0] * d[0] + d[1] * d[1];
-                let w = weight(r2.sqrt(), re);
-                if w == 0.0 {
-                    continue;
+            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+                // Entries beyond re have w = 0: they add exact zeros and are not in the
+                // neighbourhood whose minimum is taken.
+                let pj = pressure[p.j];
+                if p.w > 0.0 {
+                    min_pressure = min_pressure.min(pj);
                 }
-                let pj = pressure[j as usize];
-                min_pressure = min_pressure.min(pj);
-                let s = w / r2;
+                let (s, d) = (p.w_over_r2, p.d);
                 weighted[0] += s * pj * d[0];
                 weighted[1] += s * pj * d[1];
                 direction[0] += s * d[0];
                 direction[1] += s * d[1];
-                moment[0] += s * d[0] * d[0];
-                moment[1] += s * d[0] * d[1];
-                moment[2] += s * d[1] * d[1];
-            }
+                if with_moment {
+                    moment[0] += s * d[0] * d[0];
+                    moment[1] += s * d[0] * d[1];
+                    moment[2] += s * d[1] * d[1];
+                }
+            });
             let g = match form {
                 PressureGradient::MinPressure => {
                     [weighted[0] - min_pressure * direction[0], weighted[1] - min_pressure * direction[1]]

@@ -13,13 +13,14 @@
 
 use super::StageContext;
 use super::moment::corrected;
-use crate::scene::StrainRateGradient;
-use crate::kernel::weight;
 use crate::neighbours::CHUNK;
+use crate::pairs::for_each_gradient_pair;
+use crate::scene::StrainRateGradient;
 use rayon::prelude::*;
 
 /// Writes |ε| (1/s) and the confining pressure (Pa) of particles `0..out.len()`
-/// (material and wall particles).
+/// (material and wall particles), and where asked the kernel weight of each of their list
+/// entries (for the viscous build at the same positions).
 pub fn strain_rate_norm(
     ctx: &StageContext,
     position: &[[f64; 2]],
@@ -29,38 +30,43 @@ pub fn strain_rate_norm(
     form: StrainRateGradient,
     out: &mut [f64],
     confining_pressure: &mut [f64],
+    weights: Option<&mut [f32]>,
 ) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient();
-    out.par_chunks_mut(CHUNK).zip(confining_pressure.par_chunks_mut(CHUNK)).enumerate().for_each(
-        |(c, (chunk, pbar))| {
+    let nl = ctx.neighbours;
+    let chunks = out.len().div_ceil(CHUNK);
+    let weights: Vec<Option<&mut [f32]>> = match weights {
+        Some(w) => nl.entry_chunks_mut(out.len(), w).into_iter().map(Some).collect(),
+        None => (0..chunks).map(|_| None).collect(),
+    };
+    out.par_chunks_mut(CHUNK).zip(confining_pressure.par_chunks_mut(CHUNK)).zip(weights).enumerate().for_each(
+        |(c, ((chunk, pbar), mut weights))| {
+            let offset = nl.start[c * CHUNK];
             for (k, slot) in chunk.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
                 let (pi, ui) = (position[i], velocity[i]);
                 let mut g = [[0.0f64; 2]; 2];
                 let mut moment = [0.0; 3];
                 let (mut psum, mut wsum) = (pressure[i], 1.0);
-                for &j in ctx.neighbours.neighbours(i) {
-                    let j = j as usize;
-                    let d = ctx.space.delta(pi, position[j]);
-                    let r2 = d[0] * d[0] + d[1] * d[1];
-                    let w = weight(r2.sqrt(), re);
-                    if w == 0.0 {
-                        continue;
+                let row = nl.start[i] - offset;
+                for_each_gradient_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
+                    if let Some(w) = weights.as_deref_mut() {
+                        w[row + p.entry] = p.w as f32;
                     }
-                    psum += w * pressure[j];
-                    wsum += w;
-                    let s = w / r2;
-                    let du = [velocity[j][0] - ui[0], velocity[j][1] - ui[1]];
-                    for a in 0..2 {
-                        for b in 0..2 {
-                            g[a][b] += du[a] * d[b] * s;
-                        }
-                    }
-                    moment[0] += s * d[0] * d[0];
-                    moment[1] += s * d[0] * d[1];
-                    moment[2] += s * d[1] * d[1];
-                }
+                    // Entries beyond re have w = 0 and add exact zeros.
+                    psum += p.w * pressure[p.j];
+                    wsum += p.w;
+                    let s = p.w_over_r2;
+                    let du = [velocity[p.j][0] - ui[0], velocity[p.j][1] - ui[1]];
+                    g[0][0] += du[0] * p.d[0] * s;
+                    g[0][1] += du[0] * p.d[1] * s;
+                    g[1][0] += du[1] * p.d[0] * s;
+                    g[1][1] += du[1] * p.d[1] * s;
+                    moment[0] += s * p.d[0] * p.d[0];
+                    moment[1] += s * p.d[0] * p.d[1];
+                    moment[2] += s * p.d[1] * p.d[1];
+                });
                 // Velocity gradient ∇u = coef g, or (coef g) M⁻¹ row by row when corrected.
                 let mut grad = [[coef * g[0][0], coef * g[0][1]], [coef * g[1][0], coef * g[1][1]]];
                 if form == StrainRateGradient::Corrected {

@@ -20,7 +20,7 @@ fn cases_dir() -> PathBuf {
 }
 
 /// Benchmarks: the two dam-breaks and a scaling series of the granular dam-break at
-/// ~1e4, 1e5 (and 1e6 unless quick) particles for a fixed 20 steps.
+/// ~1e4, 1e5 (and 1e6 unless quick) particles for a fixed 20 steps, at the case's l.
 fn benches(quick: bool) -> Vec<Bench> {
     let bench = cases_dir().join("bench");
     let mut v = vec![
@@ -35,16 +35,23 @@ fn benches(quick: bool) -> Vec<Bench> {
             set: if quick { vec!["time.end_s=0.05".into()] } else { vec![] },
         },
     ];
-    let area: f64 = 0.18 * 0.1;
+    // The scaling series keeps l = 2 mm (and so Δt and the viscous system's stiffness)
+    // and scales the tank and the column by s = √(N / 4500), so that every particle-step
+    // does the same work and the series measures how the code scales, not how the
+    // numerics stiffen under refinement. Wall thicknesses stay 0.02 m.
     let sizes: &[f64] = if quick { &[1e4, 1e5] } else { &[1e4, 1e5, 1e6] };
     for &n in sizes {
-        let l = (area / n).sqrt();
-        let dt = 0.25 * l / 10.0;
+        let s = (n / 4500.0).sqrt();
+        let (x, y) = (0.7 * s, 0.3 * s);
+        let dt = 0.25 * 0.002 / 10.0;
         v.push(Bench {
             name: format!("granular_dam_break_{n:.0e}"),
             scene: bench.join("granular_dam_break.toml"),
             set: vec![
-                format!("numerics.particle_spacing_m={l}"),
+                format!("domain.max_m=[{x}, {y}]"),
+                format!("walls.0.box.max_m=[{x}, 0.0]"),
+                format!("walls.1.box.max_m=[0.0, {y}]"),
+                format!("blocks.0.rect.max_m=[{}, {}]", 0.1 * s, 0.18 * s),
                 format!("time.end_s={}", 20.0 * dt),
                 "output.snapshot_interval_s=0".into(),
                 "numerics.max_particles=5000000".into(),

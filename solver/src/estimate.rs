@@ -64,14 +64,21 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
     }
 }
 
-/// Measures the scene's throughput (particle-steps/s) over its first `steps` steps on
-/// `threads` threads, with no output.
+/// Measures the scene's throughput (particle-steps/s) over `steps` steps on `threads`
+/// threads, with no output, after `WARM_UP_STEPS` untimed ones: the first steps from
+/// rest pay for one-off allocation and a viscous solve with no history to warm-start
+/// from (a cold CG needs several times the iterations of a warm one), which would
+/// otherwise be charged to the whole run.
+/// Untimed steps before a calibration measures.
+pub const WARM_UP_STEPS: u32 = 10;
+
 pub fn calibrate(scene: &Scene, threads: Option<usize>, steps: u32) -> f64 {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().expect("thread pool");
     pool.install(|| {
         let mut sim = Simulation::new(scene);
-        // One step first so that one-off allocation is not timed.
-        let _ = sim.step(None);
+        for _ in 0..WARM_UP_STEPS {
+            let _ = sim.step(None);
+        }
         let start = Instant::now();
         let mut done = 0u64;
         for _ in 0..steps {

@@ -29,8 +29,6 @@ pub(super) struct System {
     q: Vec<[f64; 2]>,
     /// δ = u* − ũ of the last solve; during a solve, the iterate.
     increment: Vec<[f64; 2]>,
-    /// δ of the solve before the last: the warm start is extrapolated, 2 δ₁ − δ₂.
-    before: Vec<[f64; 2]>,
     /// `coef` holds this step's kernel weights w_ij (written by the strain-rate pass at the
     /// same positions), so the build need not recompute them.
     stored_weights: bool,
@@ -64,7 +62,6 @@ impl System {
     /// Drops the warm start (the particle set changed or the solve was skipped).
     pub fn forget_warm_start(&mut self) {
         self.increment.clear();
-        self.before.clear();
     }
 
     /// Solves for u* and writes it over `velocity[..material]` (ũ on entry); `settings` are
@@ -85,19 +82,11 @@ impl System {
         if self.increment.len() != material {
             self.forget_warm_start();
             self.increment.resize(material, [0.0; 2]);
-        } else if self.before.len() != material {
-            self.before.clone_from(&self.increment);
-        } else {
-            // The increment changes smoothly from step to step: start from its linear
-            // extrapolation, 2 δ₁ − δ₂.
-            self.increment.par_chunks_mut(CHUNK).zip(self.before.par_chunks_mut(CHUNK)).for_each(|(d1, d2)| {
-                for (d1, d2) in d1.iter_mut().zip(d2) {
-                    let last = *d1;
-                    *d1 = [2.0 * last[0] - d2[0], 2.0 * last[1] - d2[1]];
-                    *d2 = last;
-                }
-            });
         }
+        // The warm start is the last step's δ as it is. Its linear extrapolation 2 δ₁ − δ₂
+        // halved the iterations but let the accepted residual drift in one direction step
+        // after step: the periodic incline at l = 2.9 mm left its steady state after 4.5 s
+        // (velocity error 0.09 → 0.23) at tolerance 1e-6, and still at 1e-8.
         self.coef.resize(nl.start[material], 0.0);
         self.diag.resize(material, 0.0);
         for v in [&mut self.r, &mut self.p, &mut self.q] {

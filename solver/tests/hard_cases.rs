@@ -93,7 +93,8 @@ fn very_low_viscosity_water() {
 ///
 /// Its speed is bounded by 2 mm/s, which is *not* the 1 mm/s: the deposit's
 /// fastest particle (a surface grain rattled by equation-of-state noise) hovers at
-/// 0.9–1.7 mm/s from 1.1 to 2.5 s (1.29 mm/s at 1.5 s), while the median particle is
+/// about 1 mm/s from 1.1 s on (1.54 mm/s at 1.5 s; 0.9–1.7 mm/s up to 2.5 s in a longer
+/// run), while the median particle is
 /// at 0.2 mm/s; docs/stability.md. The bound guards against a return to the creeping,
 /// spiking deposits of the unsmoothed scene (7.4 mm/s at 0.6 s, spikes of 20–50 mm/s).
 #[test]

@@ -3,6 +3,8 @@
 //! neighbours → rheology → time step → gravity + viscous predictor → number density →
 //! equation of state (free surface, noise control) → pressure corrector → integrate → guards.
 
+mod checks;
+
 use crate::geometry::{Solid, discretise};
 use crate::guards::GuardTrip;
 use crate::kernel::LatticeConstants;
@@ -540,108 +542,6 @@ impl Simulation {
             kinetic_energy_j_per_m: ke,
         })
     }
-
-    /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
-    /// material particles.
-    fn check_guards(&self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
-        let st = &self.state;
-        let material = st.material_count;
-        let trip =
-            |guard: &str, particle: Option<usize>, quantity: &str, value: f64, limit: f64, cause: &str| GuardTrip {
-                guard: guard.to_string(),
-                step: st.step,
-                time_s: st.time_s,
-                particle,
-                quantity: quantity.to_string(),
-                value,
-                limit,
-                likely_cause: cause.to_string(),
-            };
-        if let Some(i) = reduce::find_first(material, |i| {
-            !(st.position[i][0].is_finite()
-                && st.position[i][1].is_finite()
-                && st.velocity[i][0].is_finite()
-                && st.velocity[i][1].is_finite()
-                && st.pressure[i].is_finite())
-        }) {
-            let value =
-                if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() { st.pressure[i] } else { f64::NAN };
-            return Err(trip(
-                "non_finite",
-                Some(i),
-                "velocity or pressure (non-finite)",
-                value,
-                f64::MAX,
-                "the time step is too large for the forces acting: leave numerics.dt_s automatic or lower it, or lower numerics.courant",
-            ));
-        }
-        let c0 = self.scene.numerics.sound_speed_m_s;
-        let speed_limit = self.scene.guards.max_mach * c0;
-        if max_speed > speed_limit {
-            let (i, v) =
-                reduce::max_by(material, |i| (st.velocity[i][0].powi(2) + st.velocity[i][1].powi(2)).sqrt()).unwrap();
-            return Err(trip(
-                "speed",
-                Some(i),
-                "speed |u| (m/s)",
-                v,
-                speed_limit,
-                "c0 too low for this flow (numerics.sound_speed_m_s should be at least 10 times the largest speed) or Δt too large",
-            ));
-        }
-        let d = &self.scene.domain;
-        let periodic = self.space.period_x_m.is_some();
-        if let Some(i) = reduce::find_first(material, |i| {
-            let p = st.position[i];
-            (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0])) || p[1] < d.min_m[1] || p[1] > d.max_m[1]
-        }) {
-            let p = st.position[i];
-            return Err(trip(
-                "left_domain",
-                Some(i),
-                &format!("position ({:.4}, {:.4}) m outside the domain; distance", p[0], p[1]),
-                distance_outside(p, d.min_m, d.max_m, periodic),
-                0.0,
-                "the domain is too small for the flow, or a pressure spike ejected the particle (Δt too large or c0 too low)",
-            ));
-        }
-        if let Some((i, w, p, depth)) = self.last_crossing {
-            return Err(trip(
-                "crossed_wall",
-                Some(i),
-                &format!("particle at ({:.4}, {:.4}) m inside walls.{w}; depth below its surface (m)", p[0], p[1]),
-                depth,
-                self.lattice.spacing_m,
-                "Δt too large or c0 too low: the wall pressure could not stop the particle; lower numerics.dt_s or numerics.courant, or raise numerics.sound_speed_m_s",
-            ));
-        }
-        let n0 = self.lattice.n0;
-        let free = &st.free_surface;
-        let interior = |i: usize| !free.get(i).copied().unwrap_or(false);
-        let (ci, compression) = reduce::max_by(material, |i| st.number_density[i] / n0 - 1.0).unwrap_or((0, 0.0));
-        if compression > self.scene.guards.max_compression {
-            return Err(trip(
-                "compression",
-                Some(ci),
-                "compression n*/n0 - 1",
-                compression,
-                self.scene.guards.max_compression,
-                "c0 too low (the weakly-compressible limit is exceeded) or Δt too large: raise numerics.sound_speed_m_s or lower numerics.dt_s",
-            ));
-        }
-        let deviation =
-            reduce::max_by(material, |i| if interior(i) { (st.number_density[i] / n0 - 1.0).abs() } else { 0.0 })
-                .map_or(0.0, |(_, v)| v);
-        Ok((compression.max(0.0), deviation))
-    }
-}
-
-fn distance_outside(p: [f64; 2], lo: [f64; 2], hi: [f64; 2], periodic: bool) -> f64 {
-    let mut d: f64 = 0.0;
-    if !periodic {
-        d = d.max(lo[0] - p[0]).max(p[0] - hi[0]);
-    }
-    d.max(lo[1] - p[1]).max(p[1] - hi[1])
 }
 
 /// Σ ½ m |u|² over material particles, J per metre of depth.

@@ -34,6 +34,7 @@ pub fn strain_rate_norm(
 ) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient();
+    let corrected_form = form == StrainRateGradient::Corrected;
     let nl = ctx.neighbours;
     let chunks = out.len().div_ceil(CHUNK);
     let weights: Vec<Option<&mut [f32]>> = match weights {
@@ -63,13 +64,15 @@ pub fn strain_rate_norm(
                     g[0][1] += du[0] * p.d[1] * s;
                     g[1][0] += du[1] * p.d[0] * s;
                     g[1][1] += du[1] * p.d[1] * s;
-                    moment[0] += s * p.d[0] * p.d[0];
-                    moment[1] += s * p.d[0] * p.d[1];
-                    moment[2] += s * p.d[1] * p.d[1];
+                    if corrected_form {
+                        moment[0] += s * p.d[0] * p.d[0];
+                        moment[1] += s * p.d[0] * p.d[1];
+                        moment[2] += s * p.d[1] * p.d[1];
+                    }
                 });
                 // Velocity gradient ∇u = coef g, or (coef g) M⁻¹ row by row when corrected.
                 let mut grad = [[coef * g[0][0], coef * g[0][1]], [coef * g[1][0], coef * g[1][1]]];
-                if form == StrainRateGradient::Corrected {
+                if corrected_form {
                     grad = [corrected(grad[0], moment, coef), corrected(grad[1], moment, coef)];
                 }
                 let (exx, eyy, exy) = (2.0 * grad[0][0], 2.0 * grad[1][1], grad[0][1] + grad[1][0]);

@@ -114,6 +114,9 @@ fn collapse_deposit_settles_where_the_scaling_law_puts_it() {
     // The deposit is at least two particles thick (single grains ahead of it are not).
     let runout =
         rows.iter().filter(|r| r[t] == last && r[y] >= 2.0 * l).map(|r| r[x]).fold(f64::NEG_INFINITY, f64::max);
-    let law = 0.04 * (1.0 + 1.2 * 0.05 / 0.04);
+    // The column is centred on x = 0: half-width L and aspect ratio a = H / L.
+    let (lo, hi) = scene.blocks[0].bounds();
+    let (half_width, aspect) = (hi[0], (hi[1] - lo[1]) / hi[0]);
+    let law = half_width * (1.0 + 1.2 * aspect);
     assert!((runout - law).abs() < 0.15 * law, "runout {runout} m against the scaling law's {law} m");
 }

@@ -7,6 +7,11 @@ use rayon::prelude::*;
 /// Particles per parallel work unit; fixed so that results never depend on thread count.
 pub const CHUNK: usize = 256;
 
+/// Chunks one task takes at least in element-wise passes and reductions, which cost a few
+/// ns per particle: below 32 × 256 particles they run on the calling thread, where a
+/// fork–join would cost more than the work. Chunk boundaries (and so results) are the same.
+pub const ELEMENTWISE_MIN_CHUNKS: usize = 32;
+
 /// Geometry of the periodic or bounded space particles live in.
 #[derive(Debug, Clone, Copy)]
 pub struct Space {

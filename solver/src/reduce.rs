@@ -1,13 +1,14 @@
 //! Reductions over particle arrays that give the same bits on any number of threads:
 //! fixed-size chunks reduced in parallel, then combined in chunk order.
 
-use crate::neighbours::CHUNK;
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use rayon::prelude::*;
 
 /// Σ f(i) for i in 0..n, deterministic.
 pub fn sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     let partial: Vec<f64> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
+        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
         .map(|c| {
             let mut s = 0.0;
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
@@ -23,6 +24,7 @@ pub fn sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
 pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)> {
     let partial: Vec<Option<(usize, f64)>> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
+        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
         .map(|c| {
             let mut best: Option<(usize, f64)> = None;
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
@@ -44,6 +46,7 @@ pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)>
 pub fn find_first(n: usize, bad: impl Fn(usize) -> bool + Sync) -> Option<usize> {
     (0..n.div_ceil(CHUNK))
         .into_par_iter()
+        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
         .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).find(|&i| bad(i)))
         .collect::<Vec<_>>()
         .into_iter()

@@ -2,7 +2,7 @@
 //! viscosity η = μ(I) p / |ε| capped at η_t, guarded so that p → 0 or |ε| → 0 never
 //! produces NaN or infinity.
 
-use crate::neighbours::CHUNK;
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use crate::scene::MuIParams;
 use rayon::prelude::*;
 
@@ -48,6 +48,7 @@ pub fn apply(
         .par_chunks_mut(CHUNK)
         .zip(friction_out.par_chunks_mut(CHUNK))
         .zip(inertial_number.par_chunks_mut(CHUNK))
+        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
         .enumerate()
         .for_each(|(c, ((eta, mu), inertial))| {
             for k in 0..eta.len() {

@@ -4,7 +4,7 @@
 
 use super::StageContext;
 use crate::kernel::weight;
-use crate::neighbours::CHUNK;
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use rayon::prelude::*;
 
 /// Exponent γ of the Tait equation.
@@ -13,7 +13,7 @@ pub const TAIT_GAMMA: f64 = 7.0;
 /// Equation of state for particles `0..pressure.len()`.
 pub fn equation_of_state(number_density: &[f64], n0: f64, density: f64, sound_speed: f64, pressure: &mut [f64]) {
     let b = density * sound_speed * sound_speed / TAIT_GAMMA;
-    pressure.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+    pressure.par_chunks_mut(CHUNK).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, chunk)| {
         for (k, p) in chunk.iter_mut().enumerate() {
             let ratio = number_density[c * CHUNK + k] / n0;
             *p = (b * (ratio.powi(7) - 1.0)).max(0.0);
@@ -23,7 +23,7 @@ pub fn equation_of_state(number_density: &[f64], n0: f64, density: f64, sound_sp
 
 /// Marks material particles `0..flags.len()` with n* < β n0 and sets their pressure to 0.
 pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [bool], pressure: &mut [f64]) {
-    flags.par_chunks_mut(CHUNK).zip(pressure.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (f, p))| {
+    flags.par_chunks_mut(CHUNK).zip(pressure.par_chunks_mut(CHUNK)).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, (f, p))| {
         for k in 0..f.len() {
             f[k] = number_density[c * CHUNK + k] < beta * n0;
             if f[k] {

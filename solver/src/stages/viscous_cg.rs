@@ -12,7 +12,7 @@
 use super::StageContext;
 use super::viscous::{ViscousReport, pair_viscosity};
 use crate::kernel::weight;
-use crate::neighbours::{CHUNK, NeighbourList};
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, NeighbourList};
 use crate::scene::ViscosityMean;
 use rayon::prelude::*;
 
@@ -113,7 +113,7 @@ impl System {
             let beta = rz_new / rz;
             rz = rz_new;
             let (p, r, diag) = (&mut self.p, &self.r, &self.diag);
-            p.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+            p.par_chunks_mut(CHUNK).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, chunk)| {
                 for (k, p) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     *p = [r[i][0] / diag[i] + beta * p[0], r[i][1] / diag[i] + beta * p[1]];
@@ -122,7 +122,11 @@ impl System {
         }
         report.relative_residual = residual;
         report.converged = residual <= tolerance;
-        velocity[..material].par_chunks_mut(CHUNK).zip(self.increment.par_chunks(CHUNK)).for_each(|(u, d)| {
+        velocity[..material]
+            .par_chunks_mut(CHUNK)
+            .zip(self.increment.par_chunks(CHUNK))
+            .with_min_len(ELEMENTWISE_MIN_CHUNKS)
+            .for_each(|(u, d)| {
             for (u, d) in u.iter_mut().zip(d) {
                 u[0] += d[0];
                 u[1] += d[1];
@@ -255,6 +259,7 @@ impl System {
             .increment
             .par_chunks_mut(CHUNK)
             .zip(self.r.par_chunks_mut(CHUNK))
+            .with_min_len(ELEMENTWISE_MIN_CHUNKS)
             .enumerate()
             .map(|(c, (inc, r))| {
                 let mut part = [0.0; 2];

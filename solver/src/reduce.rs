@@ -20,7 +20,7 @@ pub fn sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     partial.iter().sum()
 }
 
-/// Largest f(i) with its index (first index on ties); None for n = 0.
+/// Largest f(i) with its index (first index on ties, NaN winning); None for n = 0.
 pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)> {
     let partial: Vec<Option<(usize, f64)>> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
@@ -28,18 +28,31 @@ pub fn max_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> Option<(usize, f64)>
         .map(|c| {
             let mut best: Option<(usize, f64)> = None;
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let v = f(i);
-                if best.is_none_or(|(_, b)| v > b || (v.is_nan() && !b.is_nan())) {
-                    best = Some((i, v));
-                }
+                keep_larger(&mut best, i, f(i));
             }
             best
         })
         .collect();
-    partial.into_iter().flatten().fold(None, |acc: Option<(usize, f64)>, (i, v)| match acc {
-        Some((_, b)) if v.partial_cmp(&b) != Some(std::cmp::Ordering::Greater) => acc,
-        _ => Some((i, v)),
-    })
+    partial.into_iter().fold(None, later_if_larger)
+}
+
+/// Within a chunk, in index order: keeps (i, v) if v is larger than the best so far or is
+/// the first NaN.
+#[inline(always)]
+pub fn keep_larger(best: &mut Option<(usize, f64)>, i: usize, v: f64) {
+    if best.is_none_or(|(_, b)| v > b || (v.is_nan() && !b.is_nan())) {
+        *best = Some((i, v));
+    }
+}
+
+/// Across chunks, in chunk order: the later chunk's best wins only if strictly larger (or
+/// the earlier is unordered with it), so ties keep the first index.
+pub fn later_if_larger(acc: Option<(usize, f64)>, next: Option<(usize, f64)>) -> Option<(usize, f64)> {
+    match (acc, next) {
+        (_, None) => acc,
+        (Some((_, b)), Some((_, v))) if v.partial_cmp(&b) != Some(std::cmp::Ordering::Greater) => acc,
+        _ => next,
+    }
 }
 
 /// First index i in 0..n where `bad(i)` holds, deterministic.

@@ -3,7 +3,9 @@
 
 use super::Simulation;
 use crate::guards::GuardTrip;
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use crate::reduce;
+use rayon::prelude::*;
 
 impl Simulation {
     /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
@@ -22,13 +24,8 @@ impl Simulation {
                 limit,
                 likely_cause: cause.to_string(),
             };
-        if let Some(i) = reduce::find_first(material, |i| {
-            !(st.position[i][0].is_finite()
-                && st.position[i][1].is_finite()
-                && st.velocity[i][0].is_finite()
-                && st.velocity[i][1].is_finite()
-                && st.pressure[i].is_finite())
-        }) {
+        let scan = self.scan_particles();
+        if let Some(i) = scan.non_finite {
             let value =
                 if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() { st.pressure[i] } else { f64::NAN };
             return Err(trip(
@@ -56,10 +53,7 @@ impl Simulation {
         }
         let d = &self.scene.domain;
         let periodic = self.space.period_x_m.is_some();
-        if let Some(i) = reduce::find_first(material, |i| {
-            let p = st.position[i];
-            (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0])) || p[1] < d.min_m[1] || p[1] > d.max_m[1]
-        }) {
+        if let Some(i) = scan.outside {
             let p = st.position[i];
             return Err(trip(
                 "left_domain",
@@ -80,10 +74,7 @@ impl Simulation {
                 "Δt too large or c0 too low: the wall pressure could not stop the particle; lower numerics.dt_s or numerics.courant, or raise numerics.sound_speed_m_s",
             ));
         }
-        let n0 = self.lattice.n0;
-        let free = &st.free_surface;
-        let interior = |i: usize| !free.get(i).copied().unwrap_or(false);
-        let (ci, compression) = reduce::max_by(material, |i| st.number_density[i] / n0 - 1.0).unwrap_or((0, 0.0));
+        let (ci, compression) = scan.compression.unwrap_or((0, 0.0));
         if compression > self.scene.guards.max_compression {
             return Err(trip(
                 "compression",
@@ -94,11 +85,63 @@ impl Simulation {
                 "c0 too low (the weakly-compressible limit is exceeded) or Δt too large: raise numerics.sound_speed_m_s or lower numerics.dt_s",
             ));
         }
-        let deviation =
-            reduce::max_by(material, |i| if interior(i) { (st.number_density[i] / n0 - 1.0).abs() } else { 0.0 })
-                .map_or(0.0, |(_, v)| v);
+        let deviation = scan.deviation.map_or(0.0, |(_, v)| v);
         Ok((compression.max(0.0), deviation))
     }
+
+    /// One pass over the material particles for every guard that reads them.
+    fn scan_particles(&self) -> Scan {
+        let st = &self.state;
+        let material = st.material_count;
+        let (n0, d, free) = (self.lattice.n0, &self.scene.domain, &st.free_surface);
+        let periodic = self.space.period_x_m.is_some();
+        let parts: Vec<Scan> = (0..material.div_ceil(CHUNK))
+            .into_par_iter()
+            .with_min_len(ELEMENTWISE_MIN_CHUNKS)
+            .map(|c| {
+                let mut scan = Scan::default();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(material) {
+                    let (p, u) = (st.position[i], st.velocity[i]);
+                    let finite = p[0].is_finite()
+                        && p[1].is_finite()
+                        && u[0].is_finite()
+                        && u[1].is_finite()
+                        && st.pressure[i].is_finite();
+                    if !finite {
+                        scan.non_finite.get_or_insert(i);
+                    }
+                    let outside =
+                        (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0])) || p[1] < d.min_m[1] || p[1] > d.max_m[1];
+                    if outside {
+                        scan.outside.get_or_insert(i);
+                    }
+                    let excess = st.number_density[i] / n0 - 1.0;
+                    reduce::keep_larger(&mut scan.compression, i, excess);
+                    let interior = !free.get(i).copied().unwrap_or(false);
+                    reduce::keep_larger(&mut scan.deviation, i, if interior { excess.abs() } else { 0.0 });
+                }
+                scan
+            })
+            .collect();
+        let mut all = Scan::default();
+        for p in parts {
+            all.non_finite = all.non_finite.or(p.non_finite);
+            all.outside = all.outside.or(p.outside);
+            all.compression = reduce::later_if_larger(all.compression, p.compression);
+            all.deviation = reduce::later_if_larger(all.deviation, p.deviation);
+        }
+        all
+    }
+}
+
+/// What the guard pass found: first non-finite and first outside particle, and the
+/// largest compression and interior |n/n0 − 1| with their particles.
+#[derive(Default)]
+struct Scan {
+    non_finite: Option<usize>,
+    outside: Option<usize>,
+    compression: Option<(usize, f64)>,
+    deviation: Option<(usize, f64)>,
 }
 
 fn distance_outside(p: [f64; 2], lo: [f64; 2], hi: [f64; 2], periodic: bool) -> f64 {

@@ -4,6 +4,7 @@
 //! equation of state (free surface, noise control) → pressure corrector → integrate → guards.
 
 mod checks;
+mod integrate;
 
 use crate::geometry::{Solid, discretise};
 use crate::guards::GuardTrip;
@@ -130,7 +131,8 @@ impl Simulation {
         });
         let viscous = rheology.as_ref().map(|_| {
             let nm = &scene.numerics;
-            Viscous::new(nm.viscous_solver, nm.viscosity_mean, nm.cg_tolerance, nm.cg_max_iterations)
+            let uniform = matches!(rheology, Some(Rheology::Newtonian));
+            Viscous::new(nm.viscous_solver, nm.viscosity_mean, nm.cg_tolerance, nm.cg_max_iterations, uniform)
         });
         let mut gates: Vec<(f64, usize)> =
             scene.walls.iter().enumerate().filter_map(|(i, w)| w.remove_at_s.map(|t| (t, i))).collect();
@@ -452,60 +454,20 @@ impl Simulation {
         });
 
         let (max_accel, max_speed, ke, work) = self.timed(T_INTEGRATE, |s| {
+            let settings = integrate::Integration {
+                dt,
+                gravity: s.gravity.unwrap_or([0.0, 0.0]),
+                mass: s.particle_mass_kg_per_m,
+                space: s.space,
+                solid: (!s.scene.walls.is_empty()).then_some(&s.solid),
+                active_gates: &s.active_gates,
+                spacing: s.lattice.spacing_m,
+            };
             let st = &mut s.state;
-            let old = &st.velocity;
-            let new = &s.velocity_star;
-            let max_accel = reduce::max_by(material, |i| {
-                let d = [new[i][0] - old[i][0], new[i][1] - old[i][1]];
-                (d[0] * d[0] + d[1] * d[1]).sqrt() / dt
-            })
-            .map_or(0.0, |(_, v)| v);
-            let g = s.gravity.unwrap_or([0.0, 0.0]);
-            let work = s.particle_mass_kg_per_m * dt * reduce::sum(material, |i| g[0] * new[i][0] + g[1] * new[i][1]);
-            st.velocity[..material].copy_from_slice(new);
-            let period = s.space.period_x_m;
-            let xmin = s.space.min_m[0];
-            for i in 0..material {
-                let u = st.velocity[i];
-                let p = &mut st.position[i];
-                p[0] += u[0] * dt;
-                p[1] += u[1] * dt;
-                if let Some(per) = period {
-                    if p[0] < xmin {
-                        p[0] += per;
-                    } else if p[0] >= xmin + per {
-                        p[0] -= per;
-                    }
-                }
-            }
-            // Wall collision: a particle that ended below a wall surface (closer than half
-            // a spacing to the wall particles) is put back on the surface and loses its
-            // velocity into the wall, so no particle passes through a wall. One that got
-            // deeper than the wall-particle layer in a single step has crossed the wall:
-            // the first such particle is kept for the `crossed_wall` guard.
-            s.last_crossing = None;
-            if !s.scene.walls.is_empty() {
-                for i in 0..material {
-                    if let Some((surface, normal, depth, wall)) = s.solid.push_out(st.position[i], &s.active_gates) {
-                        if depth > s.lattice.spacing_m && s.last_crossing.is_none() {
-                            s.last_crossing = Some((i, wall, st.position[i], depth));
-                        }
-                        st.position[i] = surface;
-                        let u = st.velocity[i];
-                        let un = u[0] * normal[0] + u[1] * normal[1];
-                        if un < 0.0 {
-                            st.velocity[i] = [u[0] - un * normal[0], u[1] - un * normal[1]];
-                        }
-                        s.stats.wall_collisions += 1;
-                    }
-                }
-            }
-            let max_speed = reduce::max_by(material, |i| {
-                let u = st.velocity[i];
-                (u[0] * u[0] + u[1] * u[1]).sqrt()
-            })
-            .map_or(0.0, |(_, v)| v);
-            (max_accel, max_speed, kinetic_energy(st, s.particle_mass_kg_per_m), work)
+            let out = integrate::integrate(&settings, &s.velocity_star, &mut st.velocity, &mut st.position);
+            s.last_crossing = out.first_crossing;
+            s.stats.wall_collisions += out.wall_collisions;
+            (out.max_acceleration, out.max_speed, out.kinetic_energy, out.gravity_work)
         });
         self.last_max_acceleration = max_accel;
         self.gravity_work_j_per_m += work;

@@ -40,6 +40,8 @@ pub struct Viscous {
     pub mean: ViscosityMean,
     pub tolerance: f64,
     pub max_iterations: u32,
+    /// Every particle has the same viscosity (a Newtonian fluid), so η_ij = η throughout.
+    pub uniform_viscosity: bool,
     system: System,
     /// Velocities of the explicit update being written (the old ones are still read).
     next: Vec<[f64; 2]>,
@@ -73,8 +75,22 @@ pub fn explicit_limit(laplacian_max_eigenvalue: f64, kinematic_viscosity: f64) -
 }
 
 impl Viscous {
-    pub fn new(treatment: ViscousSolver, mean: ViscosityMean, tolerance: f64, max_iterations: u32) -> Self {
-        Self { treatment, mean, tolerance, max_iterations, system: System::default(), next: Vec::new() }
+    pub fn new(
+        treatment: ViscousSolver,
+        mean: ViscosityMean,
+        tolerance: f64,
+        max_iterations: u32,
+        uniform_viscosity: bool,
+    ) -> Self {
+        Self {
+            treatment,
+            mean,
+            tolerance,
+            max_iterations,
+            uniform_viscosity,
+            system: System::default(),
+            next: Vec::new(),
+        }
     }
 
     /// Storage for this step's kernel weights of the material rows' list entries, when the
@@ -127,7 +143,9 @@ impl Viscous {
                     if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
                 for _ in 0..substeps {
-                    self.explicit_once(
+                    let once = if self.uniform_viscosity { Self::explicit_once::<true> } else { Self::explicit_once::<false> };
+                    once(
+                        self,
                         ctx,
                         position,
                         viscosity,
@@ -142,9 +160,10 @@ impl Viscous {
         }
     }
 
-    /// One forward-Euler update u_i += Σ_j scale η_ij w_ij (u_j − u_i) in a single pass.
+    /// One forward-Euler update u_i += Σ_j scale η_ij w_ij (u_j − u_i) in a single pass;
+    /// `UNIFORM`: every η_ij is η_i (the same bits without reading the neighbours' η).
     #[allow(clippy::too_many_arguments)]
-    fn explicit_once(
+    fn explicit_once<const UNIFORM: bool>(
         &mut self,
         ctx: &StageContext,
         position: &[[f64; 2]],
@@ -162,16 +181,18 @@ impl Viscous {
                 let i = c * CHUNK + k;
                 let (pi, ui, eta_i) = (position[i], src[i], viscosity[i]);
                 let mut s = ui;
+                let uniform_scale = scale * eta_i;
                 for_each_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
                     // A no-slip wall carries the material's own stress: solid neighbours
                     // (j >= material) use the material particle's viscosity. Entries
                     // beyond re have w = 0 and add exact zeros.
-                    let (eta, uj) = if p.j < material {
-                        (pair_viscosity(mean, eta_i, viscosity[p.j]), src[p.j])
+                    let uj = if p.j < material { src[p.j] } else { solid_velocity[p.j] };
+                    let a = if UNIFORM {
+                        uniform_scale * p.w
                     } else {
-                        (eta_i, solid_velocity[p.j])
+                        let eta = if p.j < material { pair_viscosity(mean, eta_i, viscosity[p.j]) } else { eta_i };
+                        scale * eta * p.w
                     };
-                    let a = scale * eta * p.w;
                     s[0] += a * (uj[0] - ui[0]);
                     s[1] += a * (uj[1] - ui[1]);
                 });

@@ -52,6 +52,9 @@ pub struct NeighbourList {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
+    /// Positions in cell order (`sorted_position[k] = position[sorted[k]]`), so the
+    /// candidate loop reads memory contiguously.
+    sorted_position: Vec<[f64; 2]>,
 }
 
 impl NeighbourList {
@@ -124,9 +127,13 @@ impl NeighbourList {
         }
         self.sorted.clear();
         self.sorted.resize(n, 0);
+        self.sorted_position.clear();
+        self.sorted_position.resize(n, [0.0; 2]);
         let mut fill = self.cell_start.clone();
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.sorted[fill[c as usize] as usize] = i as u32;
+            let k = fill[c as usize] as usize;
+            self.sorted[k] = i as u32;
+            self.sorted_position[k] = position[i];
             fill[c as usize] += 1;
         }
 
@@ -135,7 +142,8 @@ impl NeighbourList {
         let r2 = radius_m * radius_m;
         let periodic = space.period_x_m.is_some();
         let (cell_start, sorted, cell_of) = (&self.cell_start, &self.sorted, &self.cell_of);
-        let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, cell_of };
+        let sorted_position = &self.sorted_position;
+        let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, sorted_position, cell_of };
         self.start.clear();
         self.start.resize(owners + 1, 0);
         self.blocks.resize_with(owners.div_ceil(CHUNK), Vec::new);
@@ -170,6 +178,7 @@ struct Grid<'a> {
     space: Space,
     cell_start: &'a [u32],
     sorted: &'a [u32],
+    sorted_position: &'a [[f64; 2]],
     cell_of: &'a [u32],
 }
 
@@ -183,26 +192,30 @@ impl Grid<'_> {
         let (cx, cy) = ((c % self.nx) as i64, (c / self.nx) as i64);
         let pi = self.position[i];
         let wall = i >= self.material;
-        for y in (cy - 1).max(0)..=(cy + 1).min(ny - 1) {
-            for dx in -1..=1i64 {
-                let mut x = cx + dx;
-                // Validation keeps periodic domains at least 3 cells wide, so the wrapped
-                // cells are distinct.
-                if self.periodic {
-                    x = x.rem_euclid(nx);
-                } else if x < 0 || x >= nx {
+        let mut candidates = |range: std::ops::Range<usize>| {
+            for (&j, &pj) in self.sorted[range.clone()].iter().zip(&self.sorted_position[range]) {
+                if j as usize == i || (wall && j as usize >= self.material) {
                     continue;
                 }
-                let cell = (y as usize) * self.nx + x as usize;
-                for &j in &self.sorted[self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize] {
-                    if j as usize == i || (wall && j as usize >= self.material) {
-                        continue;
-                    }
-                    let d = self.space.delta(pi, self.position[j as usize]);
-                    if d[0] * d[0] + d[1] * d[1] < self.r2 {
-                        found(j);
-                    }
+                let d = self.space.delta(pi, pj);
+                if d[0] * d[0] + d[1] * d[1] < self.r2 {
+                    found(j);
                 }
+            }
+        };
+        for y in (cy - 1).max(0)..=(cy + 1).min(ny - 1) {
+            let row = (y as usize) * self.nx;
+            if !self.periodic {
+                // The three cells of a row are consecutive in cell order: one range.
+                let (x0, x1) = ((cx - 1).max(0) as usize, (cx + 1).min(nx - 1) as usize);
+                candidates(self.cell_start[row + x0] as usize..self.cell_start[row + x1 + 1] as usize);
+                continue;
+            }
+            for dx in -1..=1i64 {
+                // Validation keeps periodic domains at least 3 cells wide, so the wrapped
+                // cells are distinct.
+                let cell = row + (cx + dx).rem_euclid(nx) as usize;
+                candidates(self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize);
             }
         }
     }

@@ -49,6 +49,29 @@ fn pairs<const GRADIENT: bool>(
     pi: [f64; 2],
     list: &[u32],
     re: f64,
+    f: impl FnMut(Pair),
+) {
+    // The periodic test is taken once per row, not once per pair.
+    match space.period_x_m {
+        None => pairs_in::<GRADIENT, false>(space, position, pi, list, re, f),
+        Some(_) => pairs_in::<GRADIENT, true>(space, position, pi, list, re, f),
+    }
+}
+
+/// Vector from `a` to `b` as `Space::delta` computes it, the periodic test resolved at
+/// compile time.
+#[inline(always)]
+fn delta<const PERIODIC: bool>(space: Space, a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    if PERIODIC { space.delta(a, b) } else { [b[0] - a[0], b[1] - a[1]] }
+}
+
+#[inline(always)]
+fn pairs_in<const GRADIENT: bool, const PERIODIC: bool>(
+    space: Space,
+    position: &[[f64; 2]],
+    pi: [f64; 2],
+    list: &[u32],
+    re: f64,
     mut f: impl FnMut(Pair),
 ) {
     let inv_re = 1.0 / re;
@@ -59,16 +82,20 @@ fn pairs<const GRADIENT: bool>(
         let (mut dx, mut dy, mut r2, mut w, mut g) =
             ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
         for k in 0..BLOCK {
-            let d = space.delta(pi, position[block[k] as usize]);
+            let d = delta::<PERIODIC>(space, pi, position[block[k] as usize]);
             dx[k] = d[0];
             dy[k] = d[1];
         }
         for k in 0..BLOCK {
             r2[k] = dx[k] * dx[k] + dy[k] * dy[k];
+        }
+        for k in 0..BLOCK {
             let q = 1.0 - r2[k].sqrt() * inv_re;
             let q = if q > 0.0 { q } else { 0.0 };
             w[k] = q * q * q;
-            if GRADIENT {
+        }
+        if GRADIENT {
+            for k in 0..BLOCK {
                 g[k] = w[k] / r2[k];
             }
         }
@@ -78,7 +105,7 @@ fn pairs<const GRADIENT: bool>(
         entry += BLOCK;
     }
     for (k, &j) in tail.iter().enumerate() {
-        let d = space.delta(pi, position[j as usize]);
+        let d = delta::<PERIODIC>(space, pi, position[j as usize]);
         let r2 = d[0] * d[0] + d[1] * d[1];
         let w = crate::kernel::weight(r2.sqrt(), re);
         f(Pair { entry: entry + k, j: j as usize, d, r2, w, w_over_r2: if GRADIENT { w / r2 } else { 0.0 } });

@@ -89,16 +89,21 @@ fn pairs_in<const GRADIENT: bool, const PERIODIC: bool>(
         for k in 0..BLOCK {
             r2[k] = dx[k] * dx[k] + dy[k] * dy[k];
         }
-        for k in 0..BLOCK {
-            let q = 1.0 - r2[k].sqrt() * inv_re;
-            let q = if q > 0.0 { q } else { 0.0 };
-            w[k] = q * q * q;
-        }
-        if GRADIENT {
+        #[cfg(not(feature = "f32-pair-weights"))]
+        {
             for k in 0..BLOCK {
-                g[k] = w[k] / r2[k];
+                let q = 1.0 - r2[k].sqrt() * inv_re;
+                let q = if q > 0.0 { q } else { 0.0 };
+                w[k] = q * q * q;
+            }
+            if GRADIENT {
+                for k in 0..BLOCK {
+                    g[k] = w[k] / r2[k];
+                }
             }
         }
+        #[cfg(feature = "f32-pair-weights")]
+        weights_f32::<GRADIENT>(&r2, inv_re, &mut w, &mut g);
         for k in 0..BLOCK {
             f(Pair { entry: entry + k, j: block[k] as usize, d: [dx[k], dy[k]], r2: r2[k], w: w[k], w_over_r2: g[k] });
         }
@@ -107,7 +112,34 @@ fn pairs_in<const GRADIENT: bool, const PERIODIC: bool>(
     for (k, &j) in tail.iter().enumerate() {
         let d = delta::<PERIODIC>(space, pi, position[j as usize]);
         let r2 = d[0] * d[0] + d[1] * d[1];
-        let w = crate::kernel::weight(r2.sqrt(), re);
-        f(Pair { entry: entry + k, j: j as usize, d, r2, w, w_over_r2: if GRADIENT { w / r2 } else { 0.0 } });
+        #[cfg(not(feature = "f32-pair-weights"))]
+        let (w, g) = {
+            let w = crate::kernel::weight(r2.sqrt(), re);
+            (w, if GRADIENT { w / r2 } else { 0.0 })
+        };
+        #[cfg(feature = "f32-pair-weights")]
+        let (w, g) = {
+            let (mut w, mut g) = ([0.0; 1], [0.0; 1]);
+            weights_f32::<GRADIENT>(&[r2], inv_re, &mut w, &mut g);
+            (w[0], g[0])
+        };
+        f(Pair { entry: entry + k, j: j as usize, d, r2, w, w_over_r2: g });
+    }
+}
+
+/// w = (1 − r/re)³ and w/r² computed in f32 from the f64 r² (feature `f32-pair-weights`).
+#[cfg(feature = "f32-pair-weights")]
+#[inline(always)]
+fn weights_f32<const GRADIENT: bool>(r2: &[f64], inv_re: f64, w: &mut [f64], g: &mut [f64]) {
+    let inv_re = inv_re as f32;
+    for k in 0..r2.len() {
+        let r2f = r2[k] as f32;
+        let q = 1.0 - r2f.sqrt() * inv_re;
+        let q = if q > 0.0 { q } else { 0.0 };
+        let wf = q * q * q;
+        w[k] = wf as f64;
+        if GRADIENT {
+            g[k] = (wf / r2f) as f64;
+        }
     }
 }

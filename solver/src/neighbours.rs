@@ -36,6 +36,46 @@ impl Space {
     }
 }
 
+/// Order of the particles at `position` by the cell of size `cell_m` they lie in (cells
+/// row by row, particles of one cell in index order): listing the particles in this order
+/// makes each cell's particles contiguous, so a neighbour walk reads memory in runs.
+pub fn cell_order(position: &[[f64; 2]], cell_m: f64) -> Vec<u32> {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in position {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if position.is_empty() {
+        return Vec::new();
+    }
+    let nx = (((hi[0] - lo[0]) / cell_m).floor() as usize + 1).max(1);
+    let ny = (((hi[1] - lo[1]) / cell_m).floor() as usize + 1).max(1);
+    let key: Vec<usize> = position
+        .iter()
+        .map(|p| {
+            let cx = (((p[0] - lo[0]) / cell_m).floor() as usize).min(nx - 1);
+            let cy = (((p[1] - lo[1]) / cell_m).floor() as usize).min(ny - 1);
+            cy * nx + cx
+        })
+        .collect();
+    let mut start = vec![0u32; nx * ny + 1];
+    for &k in &key {
+        start[k + 1] += 1;
+    }
+    for c in 0..nx * ny {
+        start[c + 1] += start[c];
+    }
+    let mut order = vec![0u32; position.len()];
+    for (i, &k) in key.iter().enumerate() {
+        order[start[k] as usize] = i as u32;
+        start[k] += 1;
+    }
+    order
+}
+
 /// Neighbour lists of the particles `0..owners` in compressed-row form: entries
 /// `start[i]..start[i + 1]` of the concatenated list are the neighbours of `i`, stored as
 /// one block per chunk of `CHUNK` rows (each filled by its own task, never copied). Material particles (`0..material`) list every
@@ -143,7 +183,8 @@ impl NeighbourList {
         let periodic = space.period_x_m.is_some();
         let (cell_start, sorted, cell_of) = (&self.cell_start, &self.sorted, &self.cell_of);
         let sorted_position = &self.sorted_position;
-        let grid = Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, sorted_position, cell_of };
+        let grid =
+            Grid { nx, ny, periodic, r2, material, position, space, cell_start, sorted, sorted_position, cell_of };
         self.start.clear();
         self.start.resize(owners + 1, 0);
         self.blocks.resize_with(owners.div_ceil(CHUNK), Vec::new);

@@ -26,6 +26,9 @@ pub struct State {
     pub wall_of: Vec<u32>,
     /// For ghost particles, the index of their nearest wall particle; else themselves.
     pub mirror: Vec<u32>,
+    /// Index the particle had when the scene was discretised: particles keep it when
+    /// they are reordered by cell, so snapshots can follow them.
+    pub id: Vec<u32>,
     /// Free-surface flag of the last step (allocated with the free-surface stage).
     pub free_surface: Vec<bool>,
     /// Effective viscosity η, Pa·s (allocated with a rheology stage).
@@ -54,6 +57,7 @@ impl State {
             number_density: vec![0.0; n],
             wall_of: d.wall_of,
             mirror: (0..n as u32).collect(),
+            id: (0..n as u32).collect(),
             free_surface: Vec::new(),
             viscosity: Vec::new(),
             strain_rate: Vec::new(),
@@ -110,6 +114,32 @@ impl State {
         }
     }
 
+    /// Puts the material particles in the order `order` (new index k holds the particle
+    /// that was at `order[k]`), carrying every per-particle field; walls and ghosts keep
+    /// their places, so their mirrors stay valid.
+    pub fn reorder_material(&mut self, order: &[u32]) {
+        let m = self.material_count;
+        assert_eq!(order.len(), m, "a material ordering lists every material particle once");
+        fn gather<T: Copy>(v: &mut [T], order: &[u32]) {
+            if v.len() >= order.len() {
+                let moved: Vec<T> = order.iter().map(|&o| v[o as usize]).collect();
+                v[..order.len()].copy_from_slice(&moved);
+            }
+        }
+        gather(&mut self.kind[..m], order);
+        gather(&mut self.position[..m], order);
+        gather(&mut self.velocity[..m], order);
+        gather(&mut self.pressure[..m], order);
+        gather(&mut self.number_density[..m], order);
+        gather(&mut self.wall_of[..m], order);
+        gather(&mut self.id[..m], order);
+        gather(&mut self.free_surface, order);
+        gather(&mut self.viscosity, order);
+        gather(&mut self.strain_rate, order);
+        gather(&mut self.inertial_number, order);
+        gather(&mut self.friction, order);
+    }
+
     /// Removes every solid particle of the given walls (gates being lifted).
     pub fn remove_walls(&mut self, removed: &[usize]) {
         let keep: Vec<bool> = (0..self.len())
@@ -130,6 +160,7 @@ impl State {
         retain!(self.pressure);
         retain!(self.number_density);
         retain!(self.wall_of);
+        retain!(self.id);
         retain!(self.free_surface);
         retain!(self.viscosity);
         retain!(self.strain_rate);

@@ -36,6 +36,8 @@ pub struct RunStatistics {
     pub neighbour_builds: u64,
     /// Steps whose predicted motion outgrew the skin, forcing a second neighbour build.
     pub neighbour_rebuilds: u64,
+    /// Reorderings of the material particles by cell (`numerics.reorder_interval_steps`).
+    pub reorders: u64,
     /// Mean neighbours per particle with a list (material and wall).
     pub mean_neighbours: f64,
     /// Σ over steps of the material particle count.

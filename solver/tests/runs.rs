@@ -7,6 +7,53 @@ use common::{load, read_csv, run_scene};
 use grainflow_solver::output::manifest::RunStatus;
 use std::path::Path;
 
+/// The `id` array and the point coordinates (x, y) of a VTU snapshot.
+fn ids_and_points(path: &Path) -> (Vec<u32>, Vec<[f64; 2]>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let body = |from: &str| -> Vec<f64> {
+        let rest = text.split(from).nth(1).unwrap();
+        let rest = rest.split_once('>').unwrap().1;
+        rest.split("</DataArray>").next().unwrap().split_whitespace().map(|v| v.parse().unwrap()).collect()
+    };
+    let ids = body("Name=\"id\"").into_iter().map(|v| v as u32).collect();
+    let xyz = body("<Points>\n<DataArray");
+    (ids, xyz.chunks(3).map(|c| [c[0], c[1]]).collect())
+}
+
+/// Reordering particles by cell changes only the order of floating-point sums, so the
+/// flow must be the same flow. Reference: the same scene without reordering. Tolerance:
+/// every particle (matched by its id) within 1e-4 l of its place in the reference run
+/// after 0.05 s of collapse: a few f32 steps of the snapshot coordinates, which is all
+/// the rounding of reordered sums shows (measured: 0), while a field not carried through
+/// the permutation moves particles by O(l) (leaving u* unpermuted: 8.8 mm = 3.5 l). The
+/// ids must be a permutation of the discretisation's indices.
+#[test]
+fn reordering_by_cell_keeps_the_flow_and_the_particle_ids() {
+    let base = ["time.end_s=0.05", "output.snapshot_interval_s=0.05"];
+    let with = [&base[..], &["numerics.reorder_interval_steps=10"]].concat();
+    let without = [&base[..], &["numerics.reorder_interval_steps=0"]].concat();
+    let (m1, d1) = run_scene(&load("column_collapse.toml", &with), "reorder-on", 2);
+    let (m0, d0) = run_scene(&load("column_collapse.toml", &without), "reorder-off", 2);
+    assert_eq!(m1.status, RunStatus::Succeeded, "{}", m1.message);
+    assert!(m1.statistics.reorders > 5, "{} reorders", m1.statistics.reorders);
+    assert_eq!(m0.statistics.reorders, 0);
+    let last = m1.snapshots.last().unwrap();
+    let (ids1, p1) = ids_and_points(&d1.join(last));
+    let (ids0, p0) = ids_and_points(&d0.join(last));
+    let mut sorted = ids1.clone();
+    sorted.sort_unstable();
+    assert!(sorted.iter().enumerate().all(|(k, &id)| id as usize == k), "ids are not a permutation");
+    assert!(ids0.iter().enumerate().all(|(k, &id)| id as usize == k), "without reordering ids stay in place");
+    assert_ne!(ids1, ids0, "the reordered run kept the initial order");
+    let l = load("column_collapse.toml", &base).numerics.particle_spacing_m;
+    let mut worst: f64 = 0.0;
+    for (k, &id) in ids1.iter().enumerate() {
+        let (a, b) = (p1[k], p0[id as usize]);
+        worst = worst.max((a[0] - b[0]).hypot(a[1] - b[1]));
+    }
+    assert!(worst < 1e-4 * l, "a particle moved {worst:.3e} m from its place without reordering (l = {l} m)");
+}
+
 /// Minimal structural check of a VTU file: the XML header, the piece size and one
 /// value per point in every point-data array.
 fn check_vtu(path: &Path) {
@@ -100,9 +147,14 @@ fn an_inviscid_scene_without_probes_runs_no_viscous_and_no_probe_stage() {
 
 #[test]
 fn results_are_bitwise_identical_on_one_and_two_threads() {
-    let scene = load("column_collapse.toml", &["time.end_s=0.02", "output.snapshot_interval_s=0.01"]);
+    // Reordering by cell every 20 steps, so the runs reorder several times.
+    let scene = load(
+        "column_collapse.toml",
+        &["time.end_s=0.02", "output.snapshot_interval_s=0.01", "numerics.reorder_interval_steps=20"],
+    );
     let (m1, d1) = run_scene(&scene, "threads-1", 1);
     let (m2, d2) = run_scene(&scene, "threads-2", 2);
+    assert!(m1.statistics.reorders > 1, "{} reorders", m1.statistics.reorders);
     assert_eq!(m1.cost.threads, 1);
     assert_eq!(m2.cost.threads, 2);
     assert_eq!(m1.cost.steps, m2.cost.steps);

@@ -132,6 +132,8 @@ pub struct RunStatisticsRecord {
     pub neighbour_rebuilds: u64,
     #[serde(default)]
     pub neighbour_builds: u64,
+    #[serde(default)]
+    pub reorders: u64,
     pub mean_neighbours: f64,
     pub wall_collisions: u64,
 }
@@ -148,6 +150,7 @@ impl From<&RunStatistics> for RunStatisticsRecord {
             viscous_substeps_total: s.viscous_substeps_total,
             neighbour_rebuilds: s.neighbour_rebuilds,
             neighbour_builds: s.neighbour_builds,
+            reorders: s.reorders,
             mean_neighbours: s.mean_neighbours,
             wall_collisions: s.wall_collisions,
         }

@@ -49,6 +49,13 @@ pub fn write_vtu(path: &Path, state: &State, fields: &[Field]) -> std::io::Resul
         write!(s, "{} ", *k as u8)?;
     }
     s.write_all(b"\n</DataArray>\n")?;
+    // The particle's index at discretisation: material particles are reordered by cell
+    // during a run, so the same particle is the same id in every snapshot.
+    s.write_all(b"<DataArray type=\"UInt32\" Name=\"id\" format=\"ascii\">\n")?;
+    for id in &state.id {
+        write!(s, "{id} ")?;
+    }
+    s.write_all(b"\n</DataArray>\n")?;
     for &f in fields {
         if let Some((components, values)) = field_values(state, f) {
             let vtk_components = if components == 2 { 3 } else { 1 };

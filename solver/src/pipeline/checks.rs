@@ -110,8 +110,9 @@ impl Simulation {
                     if !finite {
                         scan.non_finite.get_or_insert(i);
                     }
-                    let outside =
-                        (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0])) || p[1] < d.min_m[1] || p[1] > d.max_m[1];
+                    let outside = (!periodic && (p[0] < d.min_m[0] || p[0] > d.max_m[0]))
+                        || p[1] < d.min_m[1]
+                        || p[1] > d.max_m[1];
                     if outside {
                         scan.outside.get_or_insert(i);
                     }

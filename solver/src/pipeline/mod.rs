@@ -75,6 +75,8 @@ pub struct Simulation {
     velocity_star: Vec<[f64; 2]>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
+    /// Step of the last reordering by cell (None: not yet).
+    last_reorder_step: Option<u64>,
 }
 
 // Stage timer slots, in pipeline order.
@@ -91,6 +93,7 @@ const T_INTEGRATE: usize = 9;
 const T_GUARDS: usize = 10;
 const T_WALL: usize = 11;
 const T_COLLISION: usize = 12;
+const T_REORDER: usize = 13;
 
 impl Simulation {
     /// Builds particles and the pipeline of a validated scene.
@@ -162,6 +165,7 @@ impl Simulation {
             "guards",
             "wall_no_slip",
             "particle_collision",
+            "reorder_by_cell",
         ] {
             timers.push(StageTime { name: name.to_string(), ..Default::default() });
         }
@@ -207,6 +211,7 @@ impl Simulation {
             velocity_star: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
+            last_reorder_step: None,
         }
     }
 
@@ -217,6 +222,9 @@ impl Simulation {
 
     fn active_timer_slots(&self) -> Vec<usize> {
         let mut slots = vec![T_NEIGHBOURS];
+        if self.scene.numerics.reorder_interval_steps > 0 {
+            slots.push(T_REORDER);
+        }
         if self.viscous.is_some() {
             slots.push(T_WALL);
         }
@@ -544,10 +552,38 @@ impl Simulation {
         .map_or(0.0, |(_, v)| v)
     }
 
+    /// Lists the material particles row by row on a grid of spacing l (the order a scene's
+    /// lattice starts in), carrying every per-particle value and the viscous solve's warm
+    /// start along. Cells of the neighbour search's size (4.25 l) were measured slower:
+    /// 1.1e6 against 1.4e6 particle-steps/s at 10⁵ particles (`benches/reorder.rs`).
+    /// With `predicted`, the predictor's r* and u* (live during the step) move too.
+    fn reorder_by_cell(&mut self, predicted: bool) {
+        let material = self.state.material_count;
+        let cell = self.lattice.spacing_m;
+        let position = if predicted { &self.position_star } else { &self.state.position };
+        let order = crate::neighbours::cell_order(&position[..material], cell);
+        self.state.reorder_material(&order);
+        if predicted {
+            let moved: Vec<[f64; 2]> = order.iter().map(|&o| self.position_star[o as usize]).collect();
+            self.position_star[..material].copy_from_slice(&moved);
+            self.velocity_star = order.iter().map(|&o| self.velocity_star[o as usize]).collect();
+        }
+        if let Some(v) = self.viscous.as_mut() {
+            v.reorder_warm_start(&order);
+        }
+        self.last_reorder_step = Some(self.state.step);
+        self.stats.reorders += 1;
+    }
+
     /// Builds the neighbour list at the current (`predicted = false`) or predicted positions.
     fn rebuild_neighbours(&mut self, predicted: bool) {
         let (material, owners) = (self.state.material_count, self.state.owner_count());
         let radius = self.lattice.support_radius_m + SKIN_SPACINGS * self.lattice.spacing_m;
+        // Reordering is due at the first build `reorder_interval_steps` after the last one.
+        let interval = self.scene.numerics.reorder_interval_steps as u64;
+        if interval > 0 && self.last_reorder_step.is_none_or(|s| self.state.step >= s + interval) {
+            self.timed(T_REORDER, |s| s.reorder_by_cell(predicted));
+        }
         self.timed(T_NEIGHBOURS, |s| {
             let position = if predicted { &s.position_star } else { &s.state.position };
             s.neighbours.build(position, material, owners, radius, s.space);

@@ -221,6 +221,11 @@ pub struct Numerics {
     /// Refuse scenes with more particles than this.
     #[serde(default = "default_max_particles")]
     pub max_particles: u64,
+    /// Material particles are reordered by cell (row by row on a grid of spacing l) at the
+    /// first list build at least this many steps after the last reordering (0: never), so
+    /// that neighbours stay close in memory as the flow mixes the particles.
+    #[serde(default = "default_reorder_interval_steps")]
+    pub reorder_interval_steps: u32,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
@@ -434,6 +439,9 @@ fn default_cg_max_iterations() -> u32 {
 }
 fn default_beta() -> f64 {
     0.97
+}
+fn default_reorder_interval_steps() -> u32 {
+    100
 }
 fn default_max_particles() -> u64 {
     2_000_000

@@ -23,14 +23,19 @@ pub fn equation_of_state(number_density: &[f64], n0: f64, density: f64, sound_sp
 
 /// Marks material particles `0..flags.len()` with n* < β n0 and sets their pressure to 0.
 pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [bool], pressure: &mut [f64]) {
-    flags.par_chunks_mut(CHUNK).zip(pressure.par_chunks_mut(CHUNK)).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, (f, p))| {
-        for k in 0..f.len() {
-            f[k] = number_density[c * CHUNK + k] < beta * n0;
-            if f[k] {
-                p[k] = 0.0;
+    flags
+        .par_chunks_mut(CHUNK)
+        .zip(pressure.par_chunks_mut(CHUNK))
+        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
+        .enumerate()
+        .for_each(|(c, (f, p))| {
+            for k in 0..f.len() {
+                f[k] = number_density[c * CHUNK + k] < beta * n0;
+                if f[k] {
+                    p[k] = 0.0;
+                }
             }
-        }
-    });
+        });
 }
 
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free

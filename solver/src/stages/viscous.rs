@@ -99,6 +99,12 @@ impl Viscous {
         (self.treatment == ViscousSolver::Implicit).then(|| self.system.weight_buffer(entries))
     }
 
+    /// Carries the implicit solve's warm start along a reordering of the material
+    /// particles (new index k was `order[k]`).
+    pub fn reorder_warm_start(&mut self, order: &[u32]) {
+        self.system.reorder_warm_start(order);
+    }
+
     /// Advances `velocity[..material]` (holding ũ = u + g Δt on entry) by the viscous term.
     pub fn advance(
         &mut self,
@@ -143,17 +149,9 @@ impl Viscous {
                     if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
                 for _ in 0..substeps {
-                    let once = if self.uniform_viscosity { Self::explicit_once::<true> } else { Self::explicit_once::<false> };
-                    once(
-                        self,
-                        ctx,
-                        position,
-                        viscosity,
-                        material,
-                        sub_dt / density * lap,
-                        solid_velocity,
-                        velocity,
-                    );
+                    let once =
+                        if self.uniform_viscosity { Self::explicit_once::<true> } else { Self::explicit_once::<false> };
+                    once(self, ctx, position, viscosity, material, sub_dt / density * lap, solid_velocity, velocity);
                 }
                 ViscousReport { iterations: 0, relative_residual: 0.0, substeps, converged: true }
             }

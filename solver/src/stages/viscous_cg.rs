@@ -59,6 +59,13 @@ impl System {
         &mut self.coef
     }
 
+    /// Reorders the warm start with the material particles (new index k was `order[k]`).
+    pub fn reorder_warm_start(&mut self, order: &[u32]) {
+        if self.increment.len() == order.len() {
+            self.increment = order.iter().map(|&o| self.increment[o as usize]).collect();
+        }
+    }
+
     /// Drops the warm start (the particle set changed or the solve was skipped).
     pub fn forget_warm_start(&mut self) {
         self.increment.clear();
@@ -127,11 +134,11 @@ impl System {
             .zip(self.increment.par_chunks(CHUNK))
             .with_min_len(ELEMENTWISE_MIN_CHUNKS)
             .for_each(|(u, d)| {
-            for (u, d) in u.iter_mut().zip(d) {
-                u[0] += d[0];
-                u[1] += d[1];
-            }
-        });
+                for (u, d) in u.iter_mut().zip(d) {
+                    u[0] += d[0];
+                    u[1] += d[1];
+                }
+            });
         report
     }
 

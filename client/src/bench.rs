@@ -133,6 +133,10 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
             } else {
                 Vec::new()
             };
+            // Cost per particle-step of the stepping alone: Σ stage times. The short runs of
+            // the scaling series spend a visible share on setup and the final snapshot.
+            let stage_total: f64 = m.cost.stages.iter().map(|s| s.seconds).sum();
+            let stepping_rate = m.cost.particle_steps as f64 / stage_total.max(1e-9);
             if !json {
                 println!("\n{} — {} thread(s): {}", b.name, threads, m.message);
                 println!(
@@ -146,7 +150,10 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
                     m.statistics.viscous_iterations_total as f64 / m.cost.steps.max(1) as f64,
                     mem.map_or("?".into(), |b| format!("{b:.0}"))
                 );
-                let stage_total: f64 = m.cost.stages.iter().map(|s| s.seconds).sum();
+                println!(
+                    "  stepping {:.3e} particle-steps/s (over the stages' {:.2} s: setup and output excluded)",
+                    stepping_rate, stage_total
+                );
                 println!(
                     "  stages: {}; output {:.2} s ({:.1} % of wall)",
                     m.cost
@@ -158,7 +165,6 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
                     m.cost.output_s,
                     100.0 * m.cost.output_s / m.cost.wall_time_s.max(1e-9)
                 );
-                let _ = stage_total;
                 for (t, sim, exp) in &front {
                     println!(
                         "  front at t = {t:.3} s: {sim:.3} m, experiment {exp:.3} m, error {:+.1} %",
@@ -170,6 +176,7 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
                 "bench": b.name, "threads": threads, "manifest_status": m.status, "particles": m.particles.material,
                 "total_particles": total, "mean_neighbours": m.statistics.mean_neighbours, "steps": m.cost.steps,
                 "wall_time_s": m.cost.wall_time_s, "particle_steps_per_second": m.cost.particle_steps_per_second,
+                "stepping_particle_steps_per_second": stepping_rate, "stage_seconds": stage_total,
                 "pair_interactions_per_second": pairs_per_s, "stages": m.cost.stages, "output_s": m.cost.output_s,
                 "peak_bytes_per_particle": mem, "front": front,
             }));

@@ -35,7 +35,10 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
         Some(dt) => (dt, "fixed"),
         None => {
             let acoustic = scene.numerics.courant * l / scene.numerics.sound_speed_m_s;
-            let viscous = if scene.numerics.viscous_solver == ViscousSolver::Explicit {
+            let viscous = if matches!(
+                scene.numerics.viscous_solver,
+                ViscousSolver::Explicit | ViscousSolver::ExplicitCorrector
+            ) {
                 let eta = scene
                     .mu_i
                     .as_ref()

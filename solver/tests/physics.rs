@@ -1,6 +1,7 @@
 //! Physics checks against references nobody here wrote: hydrostatics, the analytic
 //! steady incline solution (NOTES.md, Eqs. 21–23 of the paper), and the stability trap of
-//! the explicit viscous update described in NOTES.md.
+//! the explicit viscous update described in NOTES.md, and the water dam-break front of
+//! Koshizuka & Oka's experiment.
 
 mod common;
 use common::{column, load, read_csv, run_scene};
@@ -146,7 +147,8 @@ fn explicit_viscous_update_beyond_its_limit_is_stopped_with_a_diagnosis() {
         "time.end_s=0.05",
         "output.snapshot_interval_s=0",
     ];
-    for (solver, stable) in [("implicit", true), ("substep", true), ("explicit", false)] {
+    for (solver, stable) in [("implicit", true), ("substep", true), ("explicit", false), ("explicit_corrector", false)]
+    {
         let set = format!("numerics.viscous_solver=\"{solver}\"");
         let mut o = base.to_vec();
         o.push(&set);
@@ -159,5 +161,56 @@ fn explicit_viscous_update_beyond_its_limit_is_stopped_with_a_diagnosis() {
             let d = m.diagnosis.expect("a failed run carries a diagnosis");
             assert!(d.likely_cause.contains("time step") || d.likely_cause.contains("Δt"), "{d}");
         }
+    }
+}
+
+/// Front of the water dam-break (`cases/water_dam_break.toml`: a 0.25 m × 0.5 m column,
+/// l = 5 mm) against the experiment of Koshizuka & Oka (1996) in
+/// `cases/bench/data/water_dam_break_front.csv`, given for a 1 m wide column and scaled
+/// here to 0.25 m by the dam-break similarity x ∝ L, t ∝ √L. Both explicit viscous
+/// schemes run: `explicit` (its own pass at r^k) and `explicit_corrector` (fused into the
+/// corrector at r*). Tolerance: within 20 % of the experiment at t = 0.092, 0.191 and
+/// 0.266 s (scaled), since particle methods' fronts run ahead of this experiment (whose
+/// gate opens in finite time): DualSPHysics is at −0.9 %, +13.3 % and +16.7 % on the
+/// 1 m column; and the two schemes within one spacing of each other, since for water the
+/// viscous term is far below the pressure term and where it is evaluated must not show.
+/// Measured: −2.5 %, +13.5 %, +15.7 % (`explicit`) and −2.5 %, +13.5 %, +15.6 %
+/// (`explicit_corrector`).
+#[test]
+fn water_dam_break_front_follows_the_experiment_with_either_explicit_viscous_scheme() {
+    let (scale_x, scale_t) = (0.25, 0.25f64.sqrt());
+    let text = std::fs::read_to_string(common::case("bench/data/water_dam_break_front.csv")).unwrap();
+    let experiment: Vec<(f64, f64)> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter_map(|l| l.split_once(','))
+        .map(|(t, x)| (t.parse::<f64>().unwrap() * scale_t, x.parse::<f64>().unwrap() * scale_x))
+        .take(3)
+        .collect();
+    let end = format!("time.end_s={}", experiment[2].0 + 0.005);
+    let mut fronts = Vec::new();
+    for solver in ["explicit", "explicit_corrector"] {
+        let set = format!("numerics.viscous_solver=\"{solver}\"");
+        let scene = load("water_dam_break.toml", &[&end, &set, "output.snapshot_interval_s=0"]);
+        let (m, dir) = run_scene(&scene, &format!("water-front-{solver}"), 2);
+        assert_eq!(m.status, RunStatus::Succeeded, "{solver}: {}", m.message);
+        let (h, rows) = read_csv(&dir.join("probes/front.csv"));
+        let (ct, cx) = (column(&h, "time_s"), column(&h, "front_x_m"));
+        let at = |t: f64| {
+            let w = rows.windows(2).find(|w| w[0][ct] <= t && w[1][ct] >= t).expect("front sampled");
+            let a = (t - w[0][ct]) / (w[1][ct] - w[0][ct]);
+            w[0][cx] + a * (w[1][cx] - w[0][cx])
+        };
+        let front: Vec<f64> = experiment.iter().map(|&(t, _)| at(t)).collect();
+        for (&(t, x), &f) in experiment.iter().zip(&front) {
+            let error = (f - x) / x;
+            assert!(error.abs() < 0.2, "{solver}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m ({error:+.3})");
+        }
+        fronts.push(front);
+    }
+    let l = load("water_dam_break.toml", &[]).numerics.particle_spacing_m;
+    for (a, b) in fronts[0].iter().zip(&fronts[1]) {
+        assert!((a - b).abs() <= l, "explicit {a:.4} m, explicit_corrector {b:.4} m (l = {l} m)");
     }
 }

@@ -73,6 +73,8 @@ pub struct Simulation {
     list_positions: Vec<[f64; 2]>,
     solid_velocity: Vec<[f64; 2]>,
     velocity_star: Vec<[f64; 2]>,
+    /// Output of the fused corrector (`explicit_corrector`), swapped with `velocity_star`.
+    velocity_corrected: Vec<[f64; 2]>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
@@ -179,8 +181,13 @@ impl Simulation {
             ViscousSolver::Implicit => "viscous_implicit_cg",
             ViscousSolver::Substep => "viscous_substep",
             ViscousSolver::Explicit => "viscous_explicit",
+            // Only gravity is left in the predictor: the viscous term is in the corrector.
+            ViscousSolver::ExplicitCorrector => "gravity_predictor",
         }
         .to_string();
+        if scene.numerics.viscous_solver == ViscousSolver::ExplicitCorrector && rheology.is_some() {
+            timers[T_GRADIENT].name = "pressure_gradient_and_viscous".to_string();
+        }
         let mass = density * l * l;
         let ke = kinetic_energy(&state, mass);
         Self {
@@ -209,6 +216,7 @@ impl Simulation {
             list_positions: Vec::new(),
             solid_velocity: Vec::new(),
             velocity_star: Vec::new(),
+            velocity_corrected: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
@@ -341,7 +349,7 @@ impl Simulation {
 
         // Time step.
         let viscous_limit = match &self.viscous {
-            Some(v) if v.treatment == ViscousSolver::Explicit => {
+            Some(v) if matches!(v.treatment, ViscousSolver::Explicit | ViscousSolver::ExplicitCorrector) => {
                 let nu = reduce::max_by(material, |i| self.state.viscosity[i]).map_or(0.0, |(_, v)| v) / density;
                 explicit_limit(self.lattice.laplacian_max_eigenvalue, nu)
             }
@@ -374,7 +382,7 @@ impl Simulation {
                     u[1] += g[1] * dt;
                 }
             }
-            if let Some(v) = s.viscous.as_mut() {
+            if let Some(v) = s.viscous.as_mut().filter(|v| v.treatment != ViscousSolver::ExplicitCorrector) {
                 let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
                 viscous_report = Some(v.advance(
                     &ctx,
@@ -451,14 +459,38 @@ impl Simulation {
         // Corrector.
         self.timed(T_GRADIENT, |s| {
             let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
-            pressure_gradient::correct_velocity(
-                &ctx,
-                s.scene.numerics.pressure_gradient,
-                &s.position_star,
-                &s.state.pressure,
-                dt / density,
-                &mut s.velocity_star,
-            );
+            let form = s.scene.numerics.pressure_gradient;
+            match s.viscous.as_ref().filter(|v| v.treatment == ViscousSolver::ExplicitCorrector) {
+                Some(v) => {
+                    let viscous = pressure_gradient::FusedViscous {
+                        viscosity: &s.state.viscosity,
+                        mean: v.mean,
+                        uniform: v.uniform_viscosity,
+                        scale: dt / density * s.lattice.laplacian_coefficient(),
+                        solid_velocity: &s.solid_velocity,
+                    };
+                    s.velocity_corrected.resize(material, [0.0; 2]);
+                    pressure_gradient::correct_velocity_with_viscous(
+                        &ctx,
+                        form,
+                        &s.position_star,
+                        &s.state.pressure,
+                        dt / density,
+                        &viscous,
+                        &s.velocity_star,
+                        &mut s.velocity_corrected,
+                    );
+                    std::mem::swap(&mut s.velocity_star, &mut s.velocity_corrected);
+                }
+                None => pressure_gradient::correct_velocity(
+                    &ctx,
+                    form,
+                    &s.position_star,
+                    &s.state.pressure,
+                    dt / density,
+                    &mut s.velocity_star,
+                ),
+            }
         });
 
         let (max_accel, max_speed, ke, work) = self.timed(T_INTEGRATE, |s| {

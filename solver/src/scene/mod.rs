@@ -196,7 +196,8 @@ pub struct Numerics {
     /// Fixed time step, s; absent means automatic.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_s: Option<f64>,
-    /// How the viscous term is advanced: `implicit`, `substep` or `explicit`.
+    /// How the viscous term is advanced: `implicit`, `substep`, `explicit`, or
+    /// `explicit_corrector` (explicit, fused into the pressure corrector's pass).
     #[serde(default)]
     pub viscous_solver: ViscousSolver,
     /// Pair viscosity between two particles: `arithmetic` or `harmonic` mean.
@@ -235,6 +236,10 @@ pub enum ViscousSolver {
     Implicit,
     Substep,
     Explicit,
+    /// Explicit, evaluated in the pressure corrector's neighbour pass at the predicted
+    /// positions from the gravity-predicted velocities ũ: one pass instead of two, for
+    /// fluids whose viscous increment is small against the pressure one (water).
+    ExplicitCorrector,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]

@@ -142,6 +142,8 @@ impl Viscous {
                     velocity,
                 )
             }
+            // The pipeline applies `explicit_corrector` in the pressure corrector's pass.
+            ViscousSolver::ExplicitCorrector => ViscousReport { converged: true, ..Default::default() },
             ViscousSolver::Substep | ViscousSolver::Explicit => {
                 let nu_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v) / density;
                 let limit = explicit_limit(ctx.lattice.laplacian_max_eigenvalue, nu_max);

@@ -36,10 +36,8 @@ impl Space {
     }
 }
 
-/// Order of the particles at `position` by the cell of size `cell_m` they lie in (cells
-/// row by row, particles of one cell in index order): listing the particles in this order
-/// makes each cell's particles contiguous, so a neighbour walk reads memory in runs.
-pub fn cell_order(position: &[[f64; 2]], cell_m: f64) -> Vec<u32> {
+/// Smallest and largest coordinates of the points, m.
+fn bounding_box(position: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     for p in position {
@@ -48,6 +46,14 @@ pub fn cell_order(position: &[[f64; 2]], cell_m: f64) -> Vec<u32> {
             hi[k] = hi[k].max(p[k]);
         }
     }
+    (lo, hi)
+}
+
+/// Order of the particles at `position` by the cell of size `cell_m` they lie in (cells
+/// row by row, particles of one cell in index order): listing the particles in this order
+/// makes each cell's particles contiguous, so a neighbour walk reads memory in runs.
+pub fn cell_order(position: &[[f64; 2]], cell_m: f64) -> Vec<u32> {
+    let (lo, hi) = bounding_box(position);
     if position.is_empty() {
         return Vec::new();
     }
@@ -125,14 +131,7 @@ impl NeighbourList {
     pub fn build(&mut self, position: &[[f64; 2]], material: usize, owners: usize, radius_m: f64, space: Space) {
         self.radius_m = radius_m;
         let n = position.len();
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for p in position {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let (lo, hi) = bounding_box(position);
         let (nx, cell_x, origin_x) = match space.period_x_m {
             Some(period) => {
                 let nx = ((period / radius_m).floor() as usize).max(1);

@@ -7,7 +7,7 @@
 use super::StageContext;
 use super::moment::corrected;
 use crate::neighbours::CHUNK;
-use crate::pairs::for_each_gradient_pair;
+use crate::pairs::{Pair, for_each_gradient_pair};
 use crate::scene::{PressureGradient, ViscosityMean};
 use crate::stages::viscous::pair_viscosity;
 use rayon::prelude::*;
@@ -29,48 +29,66 @@ pub fn correct_velocity(
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let pi = position[i];
-            // One pass: Σ p_j w r/r², Σ w r/r², Σ w r⊗r/r² and the neighbourhood's minimum.
-            let mut weighted = [0.0; 2];
-            let mut direction = [0.0; 2];
-            let mut moment = [0.0; 3];
-            let mut min_pressure = pressure[i];
+            let mut sums = GradientSums::new(pressure[i]);
             for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
-                // Entries beyond re have w = 0: they add exact zeros and are not in the
-                // neighbourhood whose minimum is taken.
-                let pj = pressure[p.j];
-                if p.w > 0.0 {
-                    min_pressure = min_pressure.min(pj);
-                }
-                let (s, d) = (p.w_over_r2, p.d);
-                weighted[0] += s * pj * d[0];
-                weighted[1] += s * pj * d[1];
-                direction[0] += s * d[0];
-                direction[1] += s * d[1];
-                if with_moment {
-                    moment[0] += s * d[0] * d[0];
-                    moment[1] += s * d[0] * d[1];
-                    moment[2] += s * d[1] * d[1];
-                }
+                sums.add(&p, pressure[p.j], with_moment);
             });
-            let g = match form {
-                PressureGradient::MinPressure => {
-                    [weighted[0] - min_pressure * direction[0], weighted[1] - min_pressure * direction[1]]
-                }
-                PressureGradient::Symmetric => {
-                    [weighted[0] + pressure[i] * direction[0], weighted[1] + pressure[i] * direction[1]]
-                }
-                PressureGradient::Corrected => {
-                    let p = pressure[i];
-                    let linear = [weighted[0] - p * direction[0], weighted[1] - p * direction[1]];
-                    let linear = corrected(linear, moment, gradient_coefficient);
-                    let repulsive = p - min_pressure;
-                    [linear[0] + repulsive * direction[0], linear[1] + repulsive * direction[1]]
-                }
-            };
+            let g = sums.gradient(form, pressure[i], gradient_coefficient);
             u[0] -= coef * g[0];
             u[1] -= coef * g[1];
         }
     });
+}
+
+/// One particle's sums of the pass: Σ p_j w r/r², Σ w r/r², Σ w r⊗r/r² (corrected form
+/// only) and the neighbourhood's minimum pressure.
+struct GradientSums {
+    weighted: [f64; 2],
+    direction: [f64; 2],
+    moment: [f64; 3],
+    min_pressure: f64,
+}
+
+impl GradientSums {
+    #[inline(always)]
+    fn new(own_pressure: f64) -> Self {
+        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, p: &Pair, pj: f64, with_moment: bool) {
+        // Entries beyond re have w = 0: they add exact zeros and are not in the
+        // neighbourhood whose minimum is taken.
+        if p.w > 0.0 {
+            self.min_pressure = self.min_pressure.min(pj);
+        }
+        let (s, d) = (p.w_over_r2, p.d);
+        self.weighted[0] += s * pj * d[0];
+        self.weighted[1] += s * pj * d[1];
+        self.direction[0] += s * d[0];
+        self.direction[1] += s * d[1];
+        if with_moment {
+            self.moment[0] += s * d[0] * d[0];
+            self.moment[1] += s * d[0] * d[1];
+            self.moment[2] += s * d[1] * d[1];
+        }
+    }
+
+    /// The gradient sum of the given form (without the coefficient D/n0 of Eq. 8).
+    #[inline(always)]
+    fn gradient(&self, form: PressureGradient, own_pressure: f64, gradient_coefficient: f64) -> [f64; 2] {
+        let (w, d, min) = (self.weighted, self.direction, self.min_pressure);
+        match form {
+            PressureGradient::MinPressure => [w[0] - min * d[0], w[1] - min * d[1]],
+            PressureGradient::Symmetric => [w[0] + own_pressure * d[0], w[1] + own_pressure * d[1]],
+            PressureGradient::Corrected => {
+                let p = own_pressure;
+                let linear = corrected([w[0] - p * d[0], w[1] - p * d[1]], self.moment, gradient_coefficient);
+                let repulsive = p - min;
+                [linear[0] + repulsive * d[0], linear[1] + repulsive * d[1]]
+            }
+        }
+    }
 }
 
 /// The explicit viscous term evaluated in the corrector's pass (`explicit_corrector`):
@@ -126,26 +144,10 @@ fn fused<const UNIFORM: bool>(
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let (pi, ui, eta_i) = (position[i], source[i], eta[i]);
-            let mut weighted = [0.0; 2];
-            let mut direction = [0.0; 2];
-            let mut moment = [0.0; 3];
+            let mut sums = GradientSums::new(pressure[i]);
             let mut lap = [0.0; 2];
-            let mut min_pressure = pressure[i];
             for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
-                let pj = pressure[p.j];
-                if p.w > 0.0 {
-                    min_pressure = min_pressure.min(pj);
-                }
-                let (s, d) = (p.w_over_r2, p.d);
-                weighted[0] += s * pj * d[0];
-                weighted[1] += s * pj * d[1];
-                direction[0] += s * d[0];
-                direction[1] += s * d[1];
-                if with_moment {
-                    moment[0] += s * d[0] * d[0];
-                    moment[1] += s * d[0] * d[1];
-                    moment[2] += s * d[1] * d[1];
-                }
+                sums.add(&p, pressure[p.j], with_moment);
                 // As the `explicit` update: a no-slip wall carries the material's own
                 // stress; entries beyond re have w = 0 and add exact zeros.
                 let uj = if p.j < material { source[p.j] } else { solid[p.j] };
@@ -158,21 +160,7 @@ fn fused<const UNIFORM: bool>(
                 lap[0] += a * (uj[0] - ui[0]);
                 lap[1] += a * (uj[1] - ui[1]);
             });
-            let g = match form {
-                PressureGradient::MinPressure => {
-                    [weighted[0] - min_pressure * direction[0], weighted[1] - min_pressure * direction[1]]
-                }
-                PressureGradient::Symmetric => {
-                    [weighted[0] + pressure[i] * direction[0], weighted[1] + pressure[i] * direction[1]]
-                }
-                PressureGradient::Corrected => {
-                    let p = pressure[i];
-                    let linear = [weighted[0] - p * direction[0], weighted[1] - p * direction[1]];
-                    let linear = corrected(linear, moment, gradient_coefficient);
-                    let repulsive = p - min_pressure;
-                    [linear[0] + repulsive * direction[0], linear[1] + repulsive * direction[1]]
-                }
-            };
+            let g = sums.gradient(form, pressure[i], gradient_coefficient);
             let visc = if UNIFORM { viscous.scale * eta_i } else { viscous.scale };
             *u = [ui[0] + visc * lap[0] - coef * g[0], ui[1] + visc * lap[1] - coef * g[1]];
         }

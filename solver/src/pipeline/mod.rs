@@ -75,6 +75,8 @@ pub struct Simulation {
     velocity_star: Vec<[f64; 2]>,
     /// Output of the fused corrector (`explicit_corrector`), swapped with `velocity_star`.
     velocity_corrected: Vec<[f64; 2]>,
+    /// Pressures read by the smoothing stage while it writes.
+    pressure_scratch: Vec<f64>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
@@ -217,6 +219,7 @@ impl Simulation {
             solid_velocity: Vec::new(),
             velocity_star: Vec::new(),
             velocity_corrected: Vec::new(),
+            pressure_scratch: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
@@ -439,7 +442,9 @@ impl Simulation {
         if let Some(blend) = self.smoothing_blend {
             self.timed(T_SMOOTH, |s| {
                 let ctx = StageContext { lattice: &s.lattice, space: s.space, neighbours: &s.neighbours };
-                pressure::smooth(&ctx, &s.position_star, &s.state.free_surface, blend, material, &mut s.state.pressure);
+                let st = &mut s.state;
+                let scratch = &mut s.pressure_scratch;
+                pressure::smooth(&ctx, &s.position_star, &st.free_surface, blend, material, scratch, &mut st.pressure);
             });
         }
         self.timed(T_EOS, |s| {

@@ -39,17 +39,22 @@ pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [boo
 }
 
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free
-/// surface (Shepard mean including the particle itself with w(0) = 1).
+/// surface (Shepard mean including the particle itself with w(0) = 1). `source` is
+/// scratch for the pressures being read (kept by the caller, so no step allocates).
+#[allow(clippy::too_many_arguments)]
 pub fn smooth(
     ctx: &StageContext,
     position: &[[f64; 2]],
     free: &[bool],
     blend: f64,
     material: usize,
+    source: &mut Vec<f64>,
     pressure: &mut [f64],
 ) {
     let re = ctx.support_radius();
-    let source = pressure.to_vec();
+    source.clear();
+    source.extend_from_slice(pressure);
+    let source = &*source;
     pressure[..material].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, p) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;

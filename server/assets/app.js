@@ -233,6 +233,7 @@ function parseVtu(text, time) {
     const comps = Number(arr.getAttribute('NumberOfComponents') || 1);
     const v = nums(arr);
     if (name === 'kind') { kinds = Uint8Array.from(v); continue; }
+    if (name === 'id') continue; // the particle's id, for following it across snapshots
     if (comps === 1) fields[name] = Float32Array.from(v);
     else {
       fields[`${name}_x`] = Float32Array.from({ length: n }, (_, i) => v[comps * i]);

@@ -54,15 +54,3 @@ pub fn later_if_larger(acc: Option<(usize, f64)>, next: Option<(usize, f64)>) ->
         _ => next,
     }
 }
-
-/// First index i in 0..n where `bad(i)` holds, deterministic.
-pub fn find_first(n: usize, bad: impl Fn(usize) -> bool + Sync) -> Option<usize> {
-    (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .with_min_len(ELEMENTWISE_MIN_CHUNKS)
-        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).find(|&i| bad(i)))
-        .collect::<Vec<_>>()
-        .into_iter()
-        .flatten()
-        .next()
-}

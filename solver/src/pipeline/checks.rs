@@ -1,13 +1,46 @@
 //! The runtime guards run after each step: non-finite values, particles outside the
-//! domain or through a wall, speed against c0, and compression.
+//! domain or through a wall, speed against c0, and compression; and the step's statistics.
 
 use super::Simulation;
 use crate::guards::GuardTrip;
 use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use crate::reduce;
+use crate::stages::viscous::ViscousReport;
+use crate::timestep::StepLimit;
 use rayon::prelude::*;
 
 impl Simulation {
+    /// Adds a finished step to the run's statistics.
+    pub(super) fn record_step(
+        &mut self,
+        dt: f64,
+        limit: StepLimit,
+        compression: (f64, f64),
+        max_speed: f64,
+        viscous: Option<ViscousReport>,
+    ) {
+        let material = self.state.material_count;
+        let st = &mut self.stats;
+        st.steps += 1;
+        st.particle_steps += material as u64;
+        st.dt_min_s = st.dt_min_s.min(dt);
+        st.dt_max_s = st.dt_max_s.max(dt);
+        st.dt_mean_s += (dt - st.dt_mean_s) / st.steps as f64;
+        *st.dt_limits.entry(format!("{limit:?}").to_lowercase()).or_insert(0) += 1;
+        st.max_compression = st.max_compression.max(compression.0);
+        st.max_density_deviation = st.max_density_deviation.max(compression.1);
+        st.max_speed_m_s = st.max_speed_m_s.max(max_speed);
+        st.mean_neighbours = self.neighbours.mean_count(material);
+        if let Some(v) = viscous {
+            st.viscous_iterations_total += v.iterations as u64;
+            st.viscous_iterations_max = st.viscous_iterations_max.max(v.iterations);
+            st.viscous_substeps_total += v.substeps as u64;
+            if !v.converged {
+                st.viscous_unconverged_steps += 1;
+            }
+        }
+    }
+
     /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
     /// material particles.
     pub(super) fn check_guards(&self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {

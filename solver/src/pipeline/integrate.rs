@@ -3,6 +3,7 @@
 //! fixed chunks whose partials are combined in chunk order (the same bits on any number of
 //! threads as the separate passes it replaces).
 
+use super::Simulation;
 use crate::geometry::Solid;
 use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, Space};
 use rayon::prelude::*;
@@ -134,4 +135,30 @@ pub fn integrate(
 #[inline(always)]
 fn max_keeping_nan(a: f64, b: f64) -> f64 {
     if b > a || b.is_nan() { b } else { a }
+}
+
+impl Simulation {
+    /// The integration stage: u^{k+1} = u**, r^{k+1}, the wall collision; advances the
+    /// clock and keeps the step's energy and acceleration.
+    pub(super) fn integrate(&mut self, dt: f64) -> Integrated {
+        let settings = Integration {
+            dt,
+            gravity: self.gravity.unwrap_or([0.0, 0.0]),
+            mass: self.particle_mass_kg_per_m,
+            space: self.space,
+            solid: (!self.scene.walls.is_empty()).then_some(&self.solid),
+            active_gates: &self.active_gates,
+            spacing: self.lattice.spacing_m,
+        };
+        let st = &mut self.state;
+        let out = integrate(&settings, &self.velocity_star, &mut st.velocity, &mut st.position);
+        self.last_crossing = out.first_crossing;
+        self.stats.wall_collisions += out.wall_collisions;
+        self.last_max_acceleration = out.max_acceleration;
+        self.gravity_work_j_per_m += out.gravity_work;
+        self.last_kinetic_energy_j_per_m = out.kinetic_energy;
+        self.state.time_s += dt;
+        self.state.step += 1;
+        out
+    }
 }

@@ -227,6 +227,16 @@ pub struct Numerics {
     /// that neighbours stay close in memory as the flow mixes the particles.
     #[serde(default = "default_reorder_interval_steps")]
     pub reorder_interval_steps: u32,
+    /// How n* is found: `summation` (the kernel sum, the paper's) or `continuity`.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub number_density: NumberDensityForm,
+    /// Solids' velocity in the viscous and strain-rate operators: `mirrored` (the whole
+    /// velocity, Adami et al. 2012) or `tangential` (only the component along the wall).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub wall_no_slip: WallNoSlip,
+    /// δ of the density-diffusion term of the `continuity` number density (0: none).
+    #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
+    pub density_diffusion: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
@@ -258,6 +268,34 @@ pub enum PressureGradient {
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
+    /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
+    /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
+    /// form where the neighbourhood is too one-sided to invert).
+    Consistent,
+}
+
+/// What a no-slip wall's solid particles carry into the viscous and strain-rate operators.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallNoSlip {
+    /// The negative of the material's velocity: the profile mirrored about the surface.
+    #[default]
+    Mirrored,
+    /// Only the tangential component mirrored, the normal one the material's: no normal
+    /// viscous stress at the wall, as ∂u_n/∂n = 0 at an incompressible no-slip wall.
+    Tangential,
+}
+
+/// How the number density n* that the equation of state reads is found.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NumberDensityForm {
+    /// The kernel sum n_i = Σ_j w_ij at r* (Eq. 10, the paper's).
+    #[default]
+    Summation,
+    /// The continuity equation dn/dt = −n ∇·u with density diffusion: a particle at a
+    /// free surface keeps its compression (docs/method.md, "Free-surface treatments").
+    Continuity,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
@@ -445,6 +483,18 @@ fn default_cg_max_iterations() -> u32 {
 fn default_beta() -> f64 {
     0.97
 }
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
+
+fn default_density_diffusion() -> f64 {
+    0.3
+}
+
+fn is_default_density_diffusion(value: &f64) -> bool {
+    *value == default_density_diffusion()
+}
+
 fn default_reorder_interval_steps() -> u32 {
     100
 }
@@ -470,7 +520,7 @@ fn default_max_mach() -> f64 {
     1.0
 }
 fn default_max_compression() -> f64 {
-    0.1
+    0.3
 }
 
 impl Scene {

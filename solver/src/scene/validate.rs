@@ -194,6 +194,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         c.fail("numerics.cg_max_iterations", "must be at least 1");
     }
     c.range("numerics.free_surface_beta", n.free_surface_beta, 0.5, 1.0, false, true);
+    c.range("numerics.density_diffusion", n.density_diffusion, 0.0, 1.0, false, false);
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

@@ -2,6 +2,7 @@
 //! particle's values, so parallel loops need no locks and are deterministic.
 
 pub mod collision;
+pub mod continuity_density;
 pub mod moment;
 pub mod mu_i;
 pub mod number_density;
@@ -32,5 +33,23 @@ impl StageContext<'_> {
 pub fn copy_to_ghosts(values: &mut [f64], mirror: &[u32], owners: usize) {
     for g in owners..values.len() {
         values[g] = values[mirror[g] as usize];
+    }
+}
+
+/// Ghost pressure from its mirror wall particle's plus the hydrostatic difference
+/// ρ g·(r_ghost − r_wall), clipped at 0, so a hydrostatic field stays linear through the
+/// wall.
+pub fn copy_to_ghosts_hydrostatic(
+    pressure: &mut [f64],
+    mirror: &[u32],
+    owners: usize,
+    position: &[[f64; 2]],
+    gravity: [f64; 2],
+    density: f64,
+) {
+    for g in owners..pressure.len() {
+        let w = mirror[g] as usize;
+        let d = [position[g][0] - position[w][0], position[g][1] - position[w][1]];
+        pressure[g] = (pressure[w] + density * (gravity[0] * d[0] + gravity[1] * d[1])).max(0.0);
     }
 }

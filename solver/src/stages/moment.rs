@@ -10,10 +10,41 @@ pub const MIN_MOMENT_EIGENVALUE: f64 = 0.5;
 /// field's gradient comes out exact; unchanged where M is too close to singular.
 #[inline]
 pub fn corrected(linear: [f64; 2], moment: [f64; 3], gradient_coefficient: f64) -> [f64; 2] {
+    corrected_with_threshold(linear, moment, gradient_coefficient, MIN_MOMENT_EIGENVALUE)
+}
+
+/// `linear` multiplied by the inverse of M, or None where M's smallest eigenvalue is
+/// under `min_eigenvalue`.
+#[inline]
+pub fn try_corrected(
+    linear: [f64; 2],
+    moment: [f64; 3],
+    gradient_coefficient: f64,
+    min_eigenvalue: f64,
+) -> Option<[f64; 2]> {
     let [a, b, c] = moment.map(|m| m * gradient_coefficient);
     let mean = 0.5 * (a + c);
     let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    if mean - spread < MIN_MOMENT_EIGENVALUE {
+    if mean - spread < min_eigenvalue {
+        return None;
+    }
+    let det = a * c - b * b;
+    Some([(c * linear[0] - b * linear[1]) / det, (a * linear[1] - b * linear[0]) / det])
+}
+
+/// As `corrected`, with the smallest eigenvalue of M below which `linear` is returned
+/// unchanged given by the caller.
+#[inline]
+pub fn corrected_with_threshold(
+    linear: [f64; 2],
+    moment: [f64; 3],
+    gradient_coefficient: f64,
+    min_eigenvalue: f64,
+) -> [f64; 2] {
+    let [a, b, c] = moment.map(|m| m * gradient_coefficient);
+    let mean = 0.5 * (a + c);
+    let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    if mean - spread < min_eigenvalue {
         return linear;
     }
     let det = a * c - b * b;

@@ -38,6 +38,13 @@ pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [boo
         });
 }
 
+/// Marks material particles whose kernel sum is under β n0 (pressure left as it is).
+pub fn detect_free_surface(kernel_sum: &[f64], n0: f64, beta: f64, flags: &mut [bool]) {
+    for (f, n) in flags.iter_mut().zip(kernel_sum) {
+        *f = *n < beta * n0;
+    }
+}
+
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free
 /// surface (Shepard mean including the particle itself with w(0) = 1). `source` is
 /// scratch for the pressures being read (kept by the caller, so no step allocates).

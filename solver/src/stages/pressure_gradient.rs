@@ -5,12 +5,16 @@
 //! optionally fused with the explicit viscous term (`explicit_corrector`) in one pass.
 
 use super::StageContext;
-use super::moment::corrected;
+use super::moment::{corrected, try_corrected};
 use crate::neighbours::CHUNK;
 use crate::pairs::{Pair, for_each_gradient_pair};
 use crate::scene::{PressureGradient, ViscosityMean};
 use crate::stages::viscous::pair_viscosity;
 use rayon::prelude::*;
+
+/// Smallest eigenvalue of the moment matrix down to which the `consistent` form is
+/// corrected (a particle on a flat free surface has 0.5, a block's corner 0.25).
+pub const CONSISTENT_MIN_EIGENVALUE: f64 = 0.2;
 
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
 pub fn correct_velocity(
@@ -24,7 +28,7 @@ pub fn correct_velocity(
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment = form == PressureGradient::Corrected;
+    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
     velocity.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
@@ -87,6 +91,15 @@ impl GradientSums {
                 let repulsive = p - min;
                 [linear[0] + repulsive * d[0], linear[1] + repulsive * d[1]]
             }
+            PressureGradient::Consistent => {
+                // Exact for a linear pressure field wherever M can be inverted, surface
+                // particles included; the min-pressure form where it cannot (a particle
+                // that has lost its neighbourhood is still pushed apart, never pulled).
+                let p = own_pressure;
+                let linear = [w[0] - p * d[0], w[1] - p * d[1]];
+                try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE)
+                    .unwrap_or([w[0] - min * d[0], w[1] - min * d[1]])
+            }
         }
     }
 }
@@ -137,7 +150,7 @@ fn fused<const UNIFORM: bool>(
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment = form == PressureGradient::Corrected;
+    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
     let material = source.len();
     let (eta, mean, solid) = (viscous.viscosity, viscous.mean, viscous.solid_velocity);
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {

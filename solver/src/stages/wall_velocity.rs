@@ -3,6 +3,12 @@
 //! profile seen through the wall is mirrored about its surface and vanishes there; ghost
 //! particles copy their nearest wall particle (paper §2.2). Solids never move: this
 //! velocity is used only inside the strain-rate and viscous operators.
+//!
+//! With `tangential_only`, only the component along the wall is mirrored and the normal
+//! component is the material's own: an incompressible flow has ∂u_n/∂n = 0 at a no-slip
+//! wall, so the wall exerts no normal viscous stress (the full mirror makes a wall hold
+//! up the layer on it by viscosity, which takes its weight off the bed pressure). The
+//! wall's normal is the direction of the material around it, Σ w (x_j − x_w).
 
 use super::StageContext;
 use crate::kernel::weight;
@@ -18,6 +24,7 @@ pub fn mirror_velocity(
     material: usize,
     owners: usize,
     mirror: &[u32],
+    tangential_only: bool,
     solid_velocity: &mut Vec<[f64; 2]>,
 ) {
     let re = ctx.support_radius();
@@ -26,7 +33,7 @@ pub fn mirror_velocity(
     solid_velocity[material..owners].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
-            let (mut sum, mut wsum) = ([0.0; 2], 0.0);
+            let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
             for &j in ctx.neighbours.neighbours(i) {
                 let j = j as usize;
                 if j >= material {
@@ -37,8 +44,22 @@ pub fn mirror_velocity(
                 sum[0] += w * velocity[j][0];
                 sum[1] += w * velocity[j][1];
                 wsum += w;
+                towards[0] += w * d[0];
+                towards[1] += w * d[1];
             }
-            *out = if wsum > 0.0 { [-sum[0] / wsum, -sum[1] / wsum] } else { [0.0; 2] };
+            if wsum == 0.0 {
+                *out = [0.0; 2];
+                continue;
+            }
+            let mean = [sum[0] / wsum, sum[1] / wsum];
+            *out = [-mean[0], -mean[1]];
+            let length = towards[0].hypot(towards[1]);
+            if tangential_only && length > 0.0 {
+                let n = [towards[0] / length, towards[1] / length];
+                let un = mean[0] * n[0] + mean[1] * n[1];
+                // −u_t + u_n n = −u + 2 u_n n.
+                *out = [-mean[0] + 2.0 * un * n[0], -mean[1] + 2.0 * un * n[1]];
+            }
         }
     });
     for g in owners..position.len() {

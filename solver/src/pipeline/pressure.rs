@@ -1,0 +1,96 @@
+//! The pressure stages at r*: number density, the equation of state, free-surface
+//! detection, the optional smoothing, and the wall pressure with its ghost copies.
+
+use super::Simulation;
+use crate::scene::{NumberDensityForm, PressureGradient};
+use crate::stages::continuity_density::{Continuity, advance_number_density};
+use crate::stages::{copy_to_ghosts, copy_to_ghosts_hydrostatic, number_density, pressure};
+
+impl Simulation {
+    /// n* of every material particle: the kernel sum at r*, or n^k advanced by the
+    /// continuity equation with u^k at r^k (the kernel sum kept for surface detection).
+    pub(super) fn number_density(&mut self, dt: f64) {
+        let material = self.state.material_count;
+        let ctx = stage_context!(self);
+        let st = &mut self.state;
+        match self.scene.numerics.number_density {
+            NumberDensityForm::Summation => {
+                number_density::number_density(&ctx, &self.position_star, &mut st.number_density[..material]);
+            }
+            NumberDensityForm::Continuity => {
+                let settings = Continuity {
+                    dt_s: dt,
+                    sound_speed_m_s: self.scene.numerics.sound_speed_m_s,
+                    diffusion: self.scene.numerics.density_diffusion,
+                    gravity: self.gravity.unwrap_or([0.0, 0.0]),
+                };
+                self.density_previous.clear();
+                self.density_previous.extend_from_slice(&st.number_density[..material]);
+                self.kernel_sum.resize(material, 0.0);
+                advance_number_density(
+                    &ctx,
+                    &settings,
+                    &st.position,
+                    &st.velocity,
+                    &self.density_previous,
+                    &mut st.number_density[..material],
+                    &mut self.kernel_sum,
+                );
+            }
+        }
+    }
+
+    /// Tait equation of state p = ρc0²/γ ((n*/n0)^γ − 1), clipped at 0.
+    pub(super) fn equation_of_state(&mut self) {
+        let material = self.state.material_count;
+        let (n0, density, c0) =
+            (self.lattice.n0, self.scene.material.density_kg_m3, self.scene.numerics.sound_speed_m_s);
+        let st = &mut self.state;
+        pressure::equation_of_state(&st.number_density[..material], n0, density, c0, &mut st.pressure[..material]);
+    }
+
+    /// Particles with n* < β n0 are on the free surface: p = 0. With the continuity
+    /// density the kernel sum finds them and they keep their pressure (only flagged).
+    pub(super) fn free_surface(&mut self) {
+        let material = self.state.material_count;
+        let st = &mut self.state;
+        let (n0, beta) = (self.lattice.n0, self.free_surface_beta);
+        match self.scene.numerics.number_density {
+            NumberDensityForm::Summation => pressure::free_surface(
+                &st.number_density[..material],
+                n0,
+                beta,
+                &mut st.free_surface,
+                &mut st.pressure[..material],
+            ),
+            NumberDensityForm::Continuity => {
+                pressure::detect_free_surface(&self.kernel_sum, n0, beta, &mut st.free_surface)
+            }
+        }
+    }
+
+    /// Shepard smoothing of the interior pressure.
+    pub(super) fn smooth_pressure(&mut self) {
+        let material = self.state.material_count;
+        let ctx = stage_context!(self);
+        let st = &mut self.state;
+        let (blend, scratch) = (self.smoothing_blend, &mut self.pressure_scratch);
+        pressure::smooth(&ctx, &self.position_star, &st.free_surface, blend, material, scratch, &mut st.pressure);
+    }
+
+    /// Wall pressure extrapolated from the material (Adami et al. 2012); ghosts copy their
+    /// mirror wall particle's, plus the hydrostatic difference for the `consistent`
+    /// gradient (which reads a linear field exactly, ghosts included).
+    pub(super) fn wall_pressure(&mut self) {
+        let (material, owners) = (self.state.material_count, self.state.owner_count());
+        let ctx = stage_context!(self);
+        let (gravity, density) = (self.gravity.unwrap_or([0.0, 0.0]), self.scene.material.density_kg_m3);
+        let st = &mut self.state;
+        pressure::extrapolate_to_walls(&ctx, &self.position_star, gravity, density, material, owners, &mut st.pressure);
+        if self.scene.numerics.pressure_gradient == PressureGradient::Consistent {
+            copy_to_ghosts_hydrostatic(&mut st.pressure, &st.mirror, owners, &self.position_star, gravity, density);
+        } else {
+            copy_to_ghosts(&mut st.pressure, &st.mirror, owners);
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! The stages a step can run, in step order, and the plan: which of them this scene's
+//! pipeline runs (decided once, when the `Simulation` is built) and the wall time of each.
+
+use crate::scene::{NoiseControl, NumberDensityForm, RheologyKind, Scene, ViscousSolver};
+use crate::statistics::StageTime;
+
+/// One stage of the WC-MPS step. The order of the variants is the order of the step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// Relisting of the material particles by cell (`numerics.reorder_interval_steps`).
+    ReorderByCell,
+    /// The step's one neighbour list (a Verlet list, rebuilt when motion outgrows the skin).
+    NeighbourSearch,
+    /// Mirrored no-slip velocity of the wall and ghost particles.
+    WallNoSlip,
+    /// Strain-rate norm |ε| and the rheology's confining pressure.
+    StrainRate,
+    /// μ(I) friction, inertial number and effective viscosity.
+    Rheology,
+    /// ũ = u + g Δt and the viscous term (or gravity only).
+    Predictor,
+    /// MPS particle collision on u*, r* (`physics.particle_collision`).
+    ParticleCollision,
+    /// Number density n*: the kernel sum at r*, or the continuity equation.
+    NumberDensity,
+    /// Tait equation of state, clipped at 0.
+    EquationOfState,
+    /// Free-surface detection n* < β n0 → p = 0.
+    FreeSurface,
+    /// Shepard smoothing of the pressure (`physics.noise_control = "pressure_smoothing"`).
+    PressureSmoothing,
+    /// Wall pressure extrapolated from the material, copied to the ghosts.
+    WallPressure,
+    /// u** = u* − Δt ∇p / ρ (with the viscous term for `explicit_corrector`).
+    PressureGradient,
+    /// u^{k+1}, r^{k+1}, wall collision and the step's reductions.
+    Integrate,
+    /// The runtime guards.
+    Guards,
+}
+
+impl Stage {
+    /// Every stage, in step order.
+    pub const ALL: [Stage; 15] = [
+        Stage::ReorderByCell,
+        Stage::NeighbourSearch,
+        Stage::WallNoSlip,
+        Stage::StrainRate,
+        Stage::Rheology,
+        Stage::Predictor,
+        Stage::ParticleCollision,
+        Stage::NumberDensity,
+        Stage::EquationOfState,
+        Stage::FreeSurface,
+        Stage::PressureSmoothing,
+        Stage::WallPressure,
+        Stage::PressureGradient,
+        Stage::Integrate,
+        Stage::Guards,
+    ];
+
+    /// Whether a scene's pipeline runs this stage.
+    pub fn runs_for(self, scene: &Scene) -> bool {
+        let rheology = scene.physics.rheology != RheologyKind::None;
+        match self {
+            Stage::ReorderByCell => scene.numerics.reorder_interval_steps > 0,
+            Stage::WallNoSlip => rheology,
+            Stage::StrainRate | Stage::Rheology => scene.physics.rheology == RheologyKind::MuI,
+            Stage::ParticleCollision => scene.physics.particle_collision,
+            Stage::FreeSurface => scene.physics.free_surface,
+            Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
+            Stage::WallPressure => !scene.walls.is_empty(),
+            Stage::NeighbourSearch
+            | Stage::Predictor
+            | Stage::NumberDensity
+            | Stage::EquationOfState
+            | Stage::PressureGradient
+            | Stage::Integrate
+            | Stage::Guards => true,
+        }
+    }
+
+    /// The stage's name in the manifest, which says the method where the scene picks one.
+    pub fn name(self, scene: &Scene) -> &'static str {
+        let rheology = scene.physics.rheology != RheologyKind::None;
+        let solver = scene.numerics.viscous_solver;
+        match self {
+            Stage::ReorderByCell => "reorder_by_cell",
+            Stage::NeighbourSearch => "neighbour_search",
+            Stage::WallNoSlip => "wall_no_slip",
+            Stage::StrainRate => "strain_rate",
+            Stage::Rheology => "mu_i_rheology",
+            Stage::Predictor if !rheology => "gravity_predictor",
+            Stage::Predictor => match solver {
+                ViscousSolver::Implicit => "viscous_implicit_cg",
+                ViscousSolver::Substep => "viscous_substep",
+                ViscousSolver::Explicit => "viscous_explicit",
+                // Only gravity is left in the predictor: the viscous term is in the corrector.
+                ViscousSolver::ExplicitCorrector => "gravity_predictor",
+            },
+            Stage::ParticleCollision => "particle_collision",
+            Stage::NumberDensity => match scene.numerics.number_density {
+                NumberDensityForm::Summation => "number_density",
+                NumberDensityForm::Continuity => "continuity_density",
+            },
+            Stage::EquationOfState => "equation_of_state",
+            Stage::FreeSurface => "free_surface",
+            Stage::PressureSmoothing => "pressure_smoothing",
+            Stage::WallPressure => "wall_pressure",
+            Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {
+                "pressure_gradient_and_viscous"
+            }
+            Stage::PressureGradient => "pressure_gradient",
+            Stage::Integrate => "integrate",
+            Stage::Guards => "guards",
+        }
+    }
+}
+
+/// The stages a pipeline runs, in step order, with the wall time of each.
+#[derive(Debug, Clone)]
+pub struct StagePlan {
+    /// Index into `times` of each stage of `Stage::ALL`, None where it does not run.
+    slot: [Option<usize>; Stage::ALL.len()],
+    times: Vec<StageTime>,
+}
+
+impl StagePlan {
+    /// The plan of a validated scene.
+    pub fn for_scene(scene: &Scene) -> Self {
+        let mut slot = [None; Stage::ALL.len()];
+        let mut times = Vec::new();
+        for stage in Stage::ALL.into_iter().filter(|s| s.runs_for(scene)) {
+            slot[stage as usize] = Some(times.len());
+            times.push(StageTime { name: stage.name(scene).to_string(), ..Default::default() });
+        }
+        Self { slot, times }
+    }
+
+    /// Whether the pipeline runs `stage`.
+    #[inline]
+    pub fn runs(&self, stage: Stage) -> bool {
+        self.slot[stage as usize].is_some()
+    }
+
+    /// Adds one call of `seconds` to a stage that runs.
+    pub fn record(&mut self, stage: Stage, seconds: f64) {
+        let t = &mut self.times[self.slot[stage as usize].expect("only stages of the plan are timed")];
+        t.seconds += seconds;
+        t.calls += 1;
+    }
+
+    /// Names of the stages, in step order.
+    pub fn names(&self) -> Vec<String> {
+        self.times.iter().map(|t| t.name.clone()).collect()
+    }
+
+    /// Wall time per stage so far, in step order.
+    pub fn times(&self) -> &[StageTime] {
+        &self.times
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_lists_every_stage_once_in_declaration_order() {
+        for (i, s) in Stage::ALL.iter().enumerate() {
+            assert_eq!(*s as usize, i, "{s:?}");
+        }
+    }
+}

@@ -10,7 +10,7 @@ pub fn weight(r: f64, re: f64) -> f64 {
 }
 
 /// Constants of the discrete operators, computed on the initial square lattice around a
-/// fully surrounded particle (MPS practice; NOTES.md, Eq. 11).
+/// fully surrounded particle (MPS practice; docs/method.md §2, Eq. 11).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct LatticeConstants {
     /// Spacing l, m.

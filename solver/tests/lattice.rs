@@ -1,4 +1,4 @@
-//! Kernel and lattice constants against the values of NOTES.md (computed there for the
+//! Kernel and lattice constants against the values of docs/method.md §7 (computed there for the
 //! square lattice at re = 4 l): 44 neighbours, n0 = 4.198, λ = 2.735 l², largest
 //! Laplacian eigenvalue 1.70 / l². Tolerance: one unit of the last digit printed there.
 

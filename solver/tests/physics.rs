@@ -1,6 +1,6 @@
 //! Physics checks against references nobody here wrote: hydrostatics, the analytic
-//! steady incline solution (NOTES.md, Eqs. 21–23 of the paper), and the stability trap of
-//! the explicit viscous update described in NOTES.md, and the water dam-break front of
+//! steady incline solution (docs/method.md §8, Eqs. 21–23 of the paper), and the stability trap of
+//! the explicit viscous update described in docs/method.md §7, and the water dam-break front of
 //! Koshizuka & Oka's experiment.
 
 mod common;
@@ -41,7 +41,7 @@ fn granular_layer_at_rest_stays_at_rest_with_hydrostatic_bed_pressure() {
 }
 
 /// The periodic incline reaches the analytic steady state of the μ(I) rheology.
-/// Reference: NOTES.md / paper Eqs. 21–23 (θ = 24.5°, H = 0.029 m, glass beads).
+/// Reference: docs/method.md §8 / paper Eqs. 21–23 (θ = 24.5°, H = 0.029 m, glass beads).
 /// Tolerances from the issue: velocity L2 error < 10 % below the top 10 % of the depth
 /// (the surface layer is where the continuum model and the free-surface treatment are
 /// known to depart, paper §3.1), pressure slope within 5 % of ρ g cos θ, and μ in the
@@ -111,7 +111,7 @@ fn periodic_incline_matches_the_analytic_steady_profile() {
     );
 }
 
-/// The stability trap of NOTES.md: at the paper's Δt = 5e-5 s and l = 2 mm, material at
+/// The stability trap of docs/method.md §7: at the paper's Δt = 5e-5 s and l = 2 mm, material at
 /// rest has η = η_t = 500 Pa·s and Δt exceeds the explicit limit 1.17 l²/ν = 2.3e-5 s.
 /// The implicit solve and the sub-stepped update must stay stable there (no guard trip,
 /// speeds of a collapse, not of a blow-up).

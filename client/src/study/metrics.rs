@@ -1,5 +1,5 @@
 //! Figures of merit of one run and errors against its reference: the analytic incline
-//! profile (NOTES.md, Eqs. 21–23), or the finest run / Richardson extrapolation for
+//! profile (docs/method.md §8, Eqs. 21–23), or the finest run / Richardson extrapolation for
 //! collapse runout and final height, with the 2D column-collapse scaling law.
 
 use super::RunRecord;
@@ -141,7 +141,7 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
     let mut notes = Vec::new();
     if reference == Reference::InclineAnalytic {
         notes.push(
-            "Reference: the analytic steady profile of NOTES.md (Eqs. 21–23), computed from each run's scene.".into(),
+            "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene.".into(),
         );
         return notes;
     }

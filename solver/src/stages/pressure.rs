@@ -1,5 +1,5 @@
 //! Pressure from the Tait equation of state p = ρc0²/γ ((n*/n0)^γ − 1), clipped at 0
-//! (NOTES.md erratum of Eq. 12); free-surface detection n* < β n0 → p = 0 (Eq. 14); and
+//! (docs/method.md §6, erratum of Eq. 12); free-surface detection n* < β n0 → p = 0 (Eq. 14); and
 //! the optional pressure-smoothing noise control.
 
 use super::StageContext;

@@ -141,7 +141,8 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
     let mut notes = Vec::new();
     if reference == Reference::InclineAnalytic {
         notes.push(
-            "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene.".into(),
+            "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene."
+                .into(),
         );
         return notes;
     }

@@ -165,6 +165,46 @@ impl StagePlan {
 mod tests {
     use super::*;
 
+    fn scene(overrides: &[&str]) -> Scene {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/column_collapse.toml");
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        crate::scene::load_scene_file(&path, &overrides).expect("valid").scene
+    }
+
+    #[test]
+    fn the_plan_runs_exactly_the_stages_the_scene_names() {
+        let plain = StagePlan::for_scene(&scene(&[])).names();
+        assert_eq!(
+            plain,
+            [
+                "reorder_by_cell",
+                "neighbour_search",
+                "wall_no_slip",
+                "strain_rate",
+                "mu_i_rheology",
+                "viscous_implicit_cg",
+                "number_density",
+                "equation_of_state",
+                "free_surface",
+                "wall_pressure",
+                "pressure_gradient",
+                "integrate",
+                "guards"
+            ]
+        );
+        let named = StagePlan::for_scene(&scene(&[
+            "numerics.number_density=\"continuity\"",
+            "physics.noise_control=\"pressure_smoothing\"",
+            "physics.particle_collision=true",
+            "physics.free_surface=false",
+            "numerics.reorder_interval_steps=0",
+        ]))
+        .names();
+        assert!(named.contains(&"continuity_density".to_string()) && !named.contains(&"number_density".to_string()));
+        assert!(named.contains(&"pressure_smoothing".to_string()) && named.contains(&"particle_collision".to_string()));
+        assert!(!named.contains(&"free_surface".to_string()) && !named.contains(&"reorder_by_cell".to_string()));
+    }
+
     #[test]
     fn all_lists_every_stage_once_in_declaration_order() {
         for (i, s) in Stage::ALL.iter().enumerate() {

@@ -72,6 +72,17 @@ fn layer_at_rest_is_hydrostatic_to_the_surface_with_the_free_surface_treatments(
     }
 }
 
+/// The surface points (p = 0 half a spacing above the outer layer) leave the layer at rest
+/// exact too: its linear pressure is 0 at the surface. Same reference and tolerances.
+#[test]
+fn surface_points_keep_the_layer_at_rest_hydrostatic() {
+    let mut extra = TREATMENTS.to_vec();
+    extra.extend(["numerics.surface_points=true", "physics.noise_control=\"none\""]);
+    let (material, bed, rise) = hydrostatic_errors(layer_at_rest(0.0029, &extra));
+    println!("surface points: pressure error {material:.4}, bed {bed:.4}, top rise {rise:.3} l");
+    assert!(material < 0.02 && bed < 0.01 && rise.abs() < 0.25, "{material:.4} {bed:.4} {rise:.3}");
+}
+
 /// The paper's scheme (kernel-sum density, p = 0 on the free surface) at the same layer:
 /// its surface layers carry no pressure, so the same check fails by far. This pins what
 /// the treatments change (docs/accuracy.md shows the two side by side).

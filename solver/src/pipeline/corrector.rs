@@ -2,7 +2,7 @@
 //! the viscous term and the pressure gradient summed in one neighbour pass.
 
 use super::Simulation;
-use crate::scene::ViscousSolver;
+use crate::scene::{PressureGradient, ViscousSolver};
 use crate::stages::pressure_gradient;
 
 impl Simulation {
@@ -13,6 +13,12 @@ impl Simulation {
         let ctx = stage_context!(self);
         let form = self.scene.numerics.pressure_gradient;
         let pressure = &self.state.pressure;
+        // The consistent form remembers each particle's last gradient.
+        let surface = self.plan.runs(super::Stage::SurfacePoints).then_some(&self.surface_points[..]);
+        let memory = (form == PressureGradient::Consistent).then(|| {
+            self.pressure_gradient_memory.resize(material, [0.0; 2]);
+            &mut self.pressure_gradient_memory[..]
+        });
         match self.viscous.as_ref().filter(|v| v.treatment == ViscousSolver::ExplicitCorrector) {
             Some(v) => {
                 let viscous = pressure_gradient::FusedViscous {
@@ -31,6 +37,8 @@ impl Simulation {
                     dt / density,
                     &viscous,
                     &self.velocity_star,
+                    surface,
+                    memory,
                     &mut self.velocity_corrected,
                 );
                 std::mem::swap(&mut self.velocity_star, &mut self.velocity_corrected);
@@ -41,6 +49,8 @@ impl Simulation {
                 &self.position_star,
                 pressure,
                 dt / density,
+                surface,
+                memory,
                 &mut self.velocity_star,
             ),
         }

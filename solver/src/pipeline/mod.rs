@@ -94,6 +94,10 @@ pub struct Simulation {
     density_previous: Vec<f64>,
     /// Kernel sum Σ w of the continuity density's pass (free-surface detection).
     kernel_sum: Vec<f64>,
+    /// Surface point of each material particle (`stages/surface_points.rs`).
+    surface_points: Vec<[f64; 2]>,
+    /// Each material particle's last ∇p of the `consistent` gradient, Pa/m.
+    pressure_gradient_memory: Vec<[f64; 2]>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
@@ -182,6 +186,12 @@ impl Simulation {
         }
         let mass = density * l * l;
         let ke = kinetic_energy(&state, mass);
+        // The consistent gradient's memory starts at the hydrostatic ∇p = ρ g.
+        let g = gravity.unwrap_or([0.0; 2]);
+        let pressure_gradient_memory = match scene.numerics.pressure_gradient {
+            crate::scene::PressureGradient::Consistent => vec![[density * g[0], density * g[1]]; state.material_count],
+            _ => Vec::new(),
+        };
         Self {
             scene: scene.clone(),
             state,
@@ -212,6 +222,8 @@ impl Simulation {
             pressure_scratch: Vec::new(),
             density_previous: Vec::new(),
             kernel_sum: Vec::new(),
+            pressure_gradient_memory,
+            surface_points: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
@@ -238,6 +250,7 @@ impl Simulation {
         self.run(Stage::NumberDensity, |s| s.number_density(dt));
         self.run(Stage::EquationOfState, Self::equation_of_state);
         self.run(Stage::FreeSurface, Self::free_surface);
+        self.run(Stage::SurfacePoints, Self::place_surface_points);
         self.run(Stage::PressureSmoothing, Self::smooth_pressure);
         self.run(Stage::WallPressure, Self::wall_pressure);
 

@@ -56,6 +56,9 @@ impl Simulation {
         if let Some(v) = self.viscous.as_mut() {
             v.reorder_warm_start(&order);
         }
+        if self.pressure_gradient_memory.len() == material {
+            self.pressure_gradient_memory = order.iter().map(|&o| self.pressure_gradient_memory[o as usize]).collect();
+        }
         self.last_reorder_step = Some(self.state.step);
         self.stats.reorders += 1;
     }

@@ -3,8 +3,8 @@
 
 use super::Simulation;
 use crate::scene::{NumberDensityForm, PressureGradient};
-use crate::stages::continuity_density::{Continuity, advance_number_density};
-use crate::stages::{copy_to_ghosts, copy_to_ghosts_hydrostatic, number_density, pressure};
+use crate::stages::continuity_density::{Continuity, advance_number_density, hydrostatic_number_density};
+use crate::stages::{copy_to_ghosts, copy_to_ghosts_hydrostatic, number_density, pressure, surface_points};
 
 impl Simulation {
     /// n* of every material particle: the kernel sum at r*, or n^k advanced by the
@@ -69,13 +69,47 @@ impl Simulation {
         }
     }
 
+    /// Surface points of the outer surface layer, from the kernel sum of this step.
+    pub(super) fn place_surface_points(&mut self) {
+        let material = self.state.material_count;
+        let ctx = stage_context!(self);
+        let kernel_sum = match self.scene.numerics.number_density {
+            NumberDensityForm::Summation => &self.state.number_density[..material],
+            NumberDensityForm::Continuity => &self.kernel_sum[..],
+        };
+        self.surface_points.resize(material, surface_points::NO_POINT);
+        surface_points::place(&ctx, &self.position_star, kernel_sum, &mut self.surface_points);
+        // Half a spacing from a surface at p = 0 a particle carries at most the weight of
+        // half a layer; more means the surface is not in equilibrium (the face of a
+        // released column, a splash), and the continuity density is relaxed with it.
+        let density = self.scene.material.density_kg_m3;
+        let g = self.gravity.map_or(0.0, |g| g[0].hypot(g[1]));
+        let cap = 0.5 * density * g * self.lattice.spacing_m;
+        let continuity = self.scene.numerics.number_density == NumberDensityForm::Continuity;
+        let (n0, c0) = (self.lattice.n0, self.scene.numerics.sound_speed_m_s);
+        let cap_density = hydrostatic_number_density(n0, cap, density, c0);
+        let st = &mut self.state;
+        for i in 0..material {
+            if !self.surface_points[i][0].is_nan() && st.pressure[i] > cap {
+                st.pressure[i] = cap;
+                if continuity {
+                    st.number_density[i] = cap_density;
+                }
+            }
+        }
+    }
+
     /// Shepard smoothing of the interior pressure.
     pub(super) fn smooth_pressure(&mut self) {
         let material = self.state.material_count;
         let ctx = stage_context!(self);
         let st = &mut self.state;
         let (blend, scratch) = (self.smoothing_blend, &mut self.pressure_scratch);
-        pressure::smooth(&ctx, &self.position_star, &st.free_surface, blend, material, scratch, &mut st.pressure);
+        let density = self.scene.material.density_kg_m3;
+        let hydrostatic = (self.scene.numerics.pressure_gradient == PressureGradient::Consistent)
+            .then(|| self.gravity.map_or([0.0; 2], |g| [density * g[0], density * g[1]]));
+        let free = &st.free_surface;
+        pressure::smooth(&ctx, &self.position_star, free, blend, hydrostatic, material, scratch, &mut st.pressure);
     }
 
     /// Wall pressure extrapolated from the material (Adami et al. 2012); ghosts copy their

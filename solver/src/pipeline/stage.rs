@@ -27,6 +27,8 @@ pub enum Stage {
     EquationOfState,
     /// Free-surface detection n* < β n0 → p = 0.
     FreeSurface,
+    /// Surface points, p = 0 outside the outer surface layer (`numerics.surface_points`).
+    SurfacePoints,
     /// Shepard smoothing of the pressure (`physics.noise_control = "pressure_smoothing"`).
     PressureSmoothing,
     /// Wall pressure extrapolated from the material, copied to the ghosts.
@@ -41,7 +43,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 15] = [
+    pub const ALL: [Stage; 16] = [
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
         Stage::WallNoSlip,
@@ -52,6 +54,7 @@ impl Stage {
         Stage::NumberDensity,
         Stage::EquationOfState,
         Stage::FreeSurface,
+        Stage::SurfacePoints,
         Stage::PressureSmoothing,
         Stage::WallPressure,
         Stage::PressureGradient,
@@ -68,6 +71,7 @@ impl Stage {
             Stage::StrainRate | Stage::Rheology => scene.physics.rheology == RheologyKind::MuI,
             Stage::ParticleCollision => scene.physics.particle_collision,
             Stage::FreeSurface => scene.physics.free_surface,
+            Stage::SurfacePoints => scene.numerics.surface_points,
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
             Stage::NeighbourSearch
@@ -105,6 +109,7 @@ impl Stage {
             },
             Stage::EquationOfState => "equation_of_state",
             Stage::FreeSurface => "free_surface",
+            Stage::SurfacePoints => "surface_points",
             Stage::PressureSmoothing => "pressure_smoothing",
             Stage::WallPressure => "wall_pressure",
             Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {

@@ -234,6 +234,10 @@ pub struct Numerics {
     /// velocity, Adami et al. 2012) or `tangential` (only the component along the wall).
     #[serde(default, skip_serializing_if = "is_default")]
     pub wall_no_slip: WallNoSlip,
+    /// Surface points (p = 0 half a spacing outside the outer surface layer) read by the
+    /// `consistent` pressure gradient: a pressure condition at free surfaces.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub surface_points: bool,
     /// δ of the density-diffusion term of the `continuity` number density (0: none).
     #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
     pub density_diffusion: f64,

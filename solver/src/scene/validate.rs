@@ -195,6 +195,12 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     }
     c.range("numerics.free_surface_beta", n.free_surface_beta, 0.5, 1.0, false, true);
     c.range("numerics.density_diffusion", n.density_diffusion, 0.0, 1.0, false, false);
+    if n.surface_points && n.pressure_gradient != crate::scene::PressureGradient::Consistent {
+        c.fail(
+            "numerics.surface_points",
+            "the surface points are read only by numerics.pressure_gradient = \"consistent\"",
+        );
+    }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

@@ -9,6 +9,7 @@ pub mod number_density;
 pub mod pressure;
 pub mod pressure_gradient;
 pub mod strain_rate;
+pub mod surface_points;
 pub mod viscous;
 pub mod viscous_cg;
 pub mod wall_velocity;

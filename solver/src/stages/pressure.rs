@@ -46,7 +46,9 @@ pub fn detect_free_surface(kernel_sum: &[f64], n0: f64, beta: f64, flags: &mut [
 }
 
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free
-/// surface (Shepard mean including the particle itself with w(0) = 1). `source` is
+/// surface (Shepard mean including the particle itself with w(0) = 1; with
+/// `hydrostatic` = ρ g the neighbours' pressures are first carried to the particle's
+/// height, p_j − ρ g·r_ij, which the consistent gradient's scenes use). `source` is
 /// scratch for the pressures being read (kept by the caller, so no step allocates).
 #[allow(clippy::too_many_arguments)]
 pub fn smooth(
@@ -54,6 +56,7 @@ pub fn smooth(
     position: &[[f64; 2]],
     free: &[bool],
     blend: f64,
+    hydrostatic: Option<[f64; 2]>,
     material: usize,
     source: &mut Vec<f64>,
     pressure: &mut [f64],
@@ -72,7 +75,13 @@ pub fn smooth(
             for &j in ctx.neighbours.neighbours(i) {
                 let d = ctx.space.delta(position[i], position[j as usize]);
                 let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                sum += w * source[j as usize];
+                // With `hydrostatic` (ρ g), each neighbour's pressure is carried to the
+                // particle's height first, so a hydrostatic field is left as it is.
+                let carried = match hydrostatic {
+                    Some(rg) => source[j as usize] - (rg[0] * d[0] + rg[1] * d[1]),
+                    None => source[j as usize],
+                };
+                sum += w * carried;
                 wsum += w;
             }
             *p = (1.0 - blend) * source[i] + blend * sum / wsum;

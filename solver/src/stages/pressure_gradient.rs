@@ -23,40 +23,103 @@ pub fn correct_velocity(
     position: &[[f64; 2]],
     pressure: &[f64],
     dt_over_density: f64,
+    surface: Option<&[[f64; 2]]>,
+    memory: Option<&mut [[f64; 2]]>,
     velocity: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
     let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
-    velocity.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+    let material = velocity.len();
+    let memory = memory_chunks(memory, material);
+    velocity.par_chunks_mut(CHUNK).zip(memory).enumerate().for_each(|(c, (chunk, mut memory))| {
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let pi = position[i];
-            let mut sums = GradientSums::new(pressure[i]);
+            let reference = memory.as_deref().map(|m| m[k]);
+            let mut sums = GradientSums::new(pressure[i], reference);
             for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
                 sums.add(&p, pressure[p.j], with_moment);
             });
+            if let Some(points) = surface {
+                sums.add_surface_points(ctx, points, i, pi, material);
+            }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
+            if let Some(m) = memory.as_deref_mut() {
+                m[k] = sums.consistent_gradient(pressure[i], gradient_coefficient);
+            }
             u[0] -= coef * g[0];
             u[1] -= coef * g[1];
         }
     });
 }
 
+/// The gradient memory of the `consistent` form split into the velocity's chunks (None
+/// for every chunk where there is none).
+fn memory_chunks(memory: Option<&mut [[f64; 2]]>, len: usize) -> Vec<Option<&mut [[f64; 2]]>> {
+    match memory {
+        Some(m) => m[..len].chunks_mut(CHUNK).map(Some).collect(),
+        None => (0..len.div_ceil(CHUNK)).map(|_| None).collect(),
+    }
+}
+
 /// One particle's sums of the pass: Σ p_j w r/r², Σ w r/r², Σ w r⊗r/r² (corrected form
-/// only) and the neighbourhood's minimum pressure.
+/// only) and the neighbourhood's minimum pressure (for the `consistent` form, the
+/// minimum of p_j − ∇p·r_ij with the particle's last gradient ∇p: what is left of the
+/// neighbours' pressure once its linear part is taken out).
 struct GradientSums {
     weighted: [f64; 2],
     direction: [f64; 2],
     moment: [f64; 3],
     min_pressure: f64,
+    reference: Option<[f64; 2]>,
 }
 
 impl GradientSums {
     #[inline(always)]
-    fn new(own_pressure: f64) -> Self {
-        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure }
+    fn new(own_pressure: f64, reference: Option<[f64; 2]>) -> Self {
+        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure, reference }
+    }
+
+    /// Adds the surface points (p = 0) of particle i and of its material neighbours
+    /// (`surface_points.rs`) that lie within re.
+    #[inline(never)]
+    fn add_surface_points(&mut self, ctx: &StageContext, points: &[[f64; 2]], i: usize, pi: [f64; 2], material: usize) {
+        let re = ctx.support_radius();
+        let mut add = |v: [f64; 2]| {
+            if v[0].is_nan() {
+                return;
+            }
+            let d = ctx.space.delta(pi, v);
+            let r2 = d[0] * d[0] + d[1] * d[1];
+            let w = crate::kernel::weight(r2.sqrt(), re);
+            if w > 0.0 {
+                let s = w / r2;
+                self.direction[0] += s * d[0];
+                self.direction[1] += s * d[1];
+                self.moment[0] += s * d[0] * d[0];
+                self.moment[1] += s * d[0] * d[1];
+                self.moment[2] += s * d[1] * d[1];
+                let residual = self.reference.map_or(0.0, |g| -(g[0] * d[0] + g[1] * d[1]));
+                self.min_pressure = self.min_pressure.min(residual);
+            }
+        };
+        add(points[i]);
+        for &j in ctx.neighbours.neighbours(i) {
+            if (j as usize) < material {
+                add(points[j as usize]);
+            }
+        }
+    }
+
+    /// ∇p (Pa/m) of the `consistent` form's linear part, the memory of the next step.
+    #[inline(always)]
+    fn consistent_gradient(&self, own_pressure: f64, gradient_coefficient: f64) -> [f64; 2] {
+        let (w, d, p) = (self.weighted, self.direction, own_pressure);
+        let linear = [w[0] - p * d[0], w[1] - p * d[1]];
+        try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE)
+            .map_or([0.0; 2], |g| [g[0] * gradient_coefficient, g[1] * gradient_coefficient])
     }
 
     #[inline(always)]
@@ -64,7 +127,11 @@ impl GradientSums {
         // Entries beyond re have w = 0: they add exact zeros and are not in the
         // neighbourhood whose minimum is taken.
         if p.w > 0.0 {
-            self.min_pressure = self.min_pressure.min(pj);
+            let residual = match self.reference {
+                Some(g) => pj - (g[0] * p.d[0] + g[1] * p.d[1]),
+                None => pj,
+            };
+            self.min_pressure = self.min_pressure.min(residual);
         }
         let (s, d) = (p.w_over_r2, p.d);
         self.weighted[0] += s * pj * d[0];
@@ -93,12 +160,18 @@ impl GradientSums {
             }
             PressureGradient::Consistent => {
                 // Exact for a linear pressure field wherever M can be inverted, surface
-                // particles included; the min-pressure form where it cannot (a particle
-                // that has lost its neighbourhood is still pushed apart, never pulled).
+                // particles included, plus the repulsive part of the pressure left once
+                // the linear part (the last step's gradient) is taken out: zero in a
+                // linear field, so a layer at rest stays exact, and pushing apart any
+                // particles that close in. The min-pressure form where M cannot be
+                // inverted (a particle that has lost its neighbourhood).
                 let p = own_pressure;
                 let linear = [w[0] - p * d[0], w[1] - p * d[1]];
-                try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE)
-                    .unwrap_or([w[0] - min * d[0], w[1] - min * d[1]])
+                let repulsive = p - min;
+                match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
+                    Some(g) => [g[0] + repulsive * d[0], g[1] + repulsive * d[1]],
+                    None => [w[0] - min * d[0], w[1] - min * d[1]],
+                }
             }
         }
     }
@@ -127,12 +200,14 @@ pub fn correct_velocity_with_viscous(
     dt_over_density: f64,
     viscous: &FusedViscous,
     source: &[[f64; 2]],
+    surface: Option<&[[f64; 2]]>,
+    memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
     if viscous.uniform {
-        fused::<true>(ctx, form, position, pressure, dt_over_density, viscous, source, out)
+        fused::<true>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, memory, out)
     } else {
-        fused::<false>(ctx, form, position, pressure, dt_over_density, viscous, source, out)
+        fused::<false>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, memory, out)
     }
 }
 
@@ -145,6 +220,8 @@ fn fused<const UNIFORM: bool>(
     dt_over_density: f64,
     viscous: &FusedViscous,
     source: &[[f64; 2]],
+    surface: Option<&[[f64; 2]]>,
+    memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
@@ -153,11 +230,12 @@ fn fused<const UNIFORM: bool>(
     let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
     let material = source.len();
     let (eta, mean, solid) = (viscous.viscosity, viscous.mean, viscous.solid_velocity);
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+    let memory = memory_chunks(memory, out.len());
+    out.par_chunks_mut(CHUNK).zip(memory).enumerate().for_each(|(c, (chunk, mut memory))| {
         for (k, u) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let (pi, ui, eta_i) = (position[i], source[i], eta[i]);
-            let mut sums = GradientSums::new(pressure[i]);
+            let mut sums = GradientSums::new(pressure[i], memory.as_deref().map(|m| m[k]));
             let mut lap = [0.0; 2];
             for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
                 sums.add(&p, pressure[p.j], with_moment);
@@ -173,7 +251,13 @@ fn fused<const UNIFORM: bool>(
                 lap[0] += a * (uj[0] - ui[0]);
                 lap[1] += a * (uj[1] - ui[1]);
             });
+            if let Some(points) = surface {
+                sums.add_surface_points(ctx, points, i, pi, material);
+            }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
+            if let Some(m) = memory.as_deref_mut() {
+                m[k] = sums.consistent_gradient(pressure[i], gradient_coefficient);
+            }
             let visc = if UNIFORM { viscous.scale * eta_i } else { viscous.scale };
             *u = [ui[0] + visc * lap[0] - coef * g[0], ui[1] + visc * lap[1] - coef * g[1]];
         }

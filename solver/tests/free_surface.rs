@@ -95,3 +95,15 @@ fn papers_scheme_leaves_the_surface_layers_without_pressure() {
     println!("paper's scheme: worst pressure error {material:.3}");
     assert!(material > 0.5, "the paper's scheme was expected to zero the surface pressure, worst error {material:.3}");
 }
+
+/// The shipped water dam-break runs to its end (0.6 s): the splash off the far wall used
+/// to throw a particle out of the tank at 0.461 s. Reference: the guards (left domain,
+/// speed below 1 Mach at c0 = 31 m/s); the front is checked against Koshizuka & Oka's
+/// experiment in tests/physics.rs.
+#[test]
+fn shipped_water_dam_break_stays_in_its_tank_to_the_end() {
+    let scene = load("water_dam_break.toml", &["output.snapshot_interval_s=0"]);
+    let (m, _) = common::run_scene(&scene, "water-to-the-end", 2);
+    println!("max speed {} m/s, max |n/n0 - 1| {}", m.accuracy.max_speed_m_s, m.accuracy.max_density_deviation);
+    assert_eq!(m.status, grainflow_solver::output::manifest::RunStatus::Succeeded, "{}", m.message);
+}

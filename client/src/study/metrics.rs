@@ -16,6 +16,9 @@ pub enum Reference {
     /// Runout and final height of a collapse against the finest run (Richardson
     /// extrapolation with three or more resolutions).
     Finest,
+    /// Runout and summit of a collapse against the 2D experiments' scaling laws (Lube et
+    /// al. 2005; Lajeunesse et al. 2005), for studies over the aspect ratio.
+    ScalingLaw,
 }
 
 fn read_csv(path: &Path) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
@@ -34,7 +37,7 @@ fn col(h: &[String], name: &str) -> Option<usize> {
 pub fn measure(reference: Reference, probe: Option<&str>, scene: &Scene, dir: &Path) -> Vec<(String, f64)> {
     match reference {
         Reference::InclineAnalytic => incline(scene, dir, probe.unwrap_or("profile")),
-        Reference::Finest => collapse(scene, dir, probe.unwrap_or("surface")),
+        Reference::Finest | Reference::ScalingLaw => collapse(scene, dir, probe.unwrap_or("surface")),
     }
 }
 
@@ -128,10 +131,15 @@ fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     // Lube et al. (2005, Phys. Rev. E 72, 041301), 2D columns: ΔL/L = 1.2 a for a ≲ 2.3,
     // 1.9 a^(2/3) above.
     let spread = if aspect <= 2.3 { 1.2 * aspect } else { 1.9 * aspect.powf(2.0 / 3.0) };
+    // Summit: H∞/L = a for a ≲ 1.15 (the top of the column does not move), ≈ a^(2/5)
+    // above (Lube et al. 2005; Lajeunesse et al. 2005 find the same trend).
+    let summit = if aspect <= 1.15 { aspect } else { aspect.powf(0.4) };
     vec![
+        ("aspect_ratio".into(), aspect),
         ("runout_m".into(), front - centre),
         ("final_height_m".into(), height),
         ("scaling_law_runout_m".into(), half_width * (1.0 + spread)),
+        ("scaling_law_height_m".into(), half_width * summit),
     ]
 }
 
@@ -144,6 +152,21 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
             "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene."
                 .into(),
         );
+        return notes;
+    }
+    if reference == Reference::ScalingLaw {
+        notes.push(
+            "Reference: the 2D scaling laws of Lube et al. (2005): runout L (1 + 1.2 a) for a ≲ 2.3, L (1 + 1.9 a^(2/3)) above; summit H∞ = a L for a ≲ 1.15, a^(2/5) L above."
+                .into(),
+        );
+        for r in records.iter_mut() {
+            for (figure, law) in [("runout_m", "scaling_law_runout_m"), ("final_height_m", "scaling_law_height_m")] {
+                if let (Some(v), Some(reference_value)) = (r.figure(figure), r.figure(law)) {
+                    let name = format!("{}_error", figure.trim_end_matches("_m"));
+                    r.figures.push((name, (v - reference_value) / reference_value));
+                }
+            }
+        }
         return notes;
     }
     for figure in ["runout_m", "final_height_m"] {

@@ -36,11 +36,37 @@ pub struct Study {
     pub vary: Vec<Vary>,
 }
 
+/// One axis of the grid: `key` with its `values`, or several `keys` varied together,
+/// each value then a list with one entry per key (a layer's depth with its spacing).
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct Vary {
-    pub key: String,
+    #[serde(default)]
+    pub key: Option<String>,
+    #[serde(default)]
+    pub keys: Vec<String>,
     pub values: Vec<serde_json::Value>,
+}
+
+impl Vary {
+    /// The (key, value) pairs of the axis's `index`-th value, or why the axis is malformed.
+    fn settings(&self, index: usize) -> Result<Vec<(String, serde_json::Value)>, String> {
+        let value = &self.values[index];
+        match (&self.key, self.keys.is_empty()) {
+            (Some(key), true) => Ok(vec![(key.clone(), value.clone())]),
+            (None, false) => match value.as_array() {
+                Some(items) if items.len() == self.keys.len() => {
+                    Ok(self.keys.iter().cloned().zip(items.iter().cloned()).collect())
+                }
+                _ => Err(format!(
+                    "vary.keys {:?}: value {index} must be a list of {} values",
+                    self.keys,
+                    self.keys.len()
+                )),
+            },
+            _ => Err("vary: give either key or keys".into()),
+        }
+    }
 }
 
 /// One run of the study with its settings, cost and measured figures.
@@ -63,25 +89,33 @@ impl RunRecord {
     }
 }
 
-fn grid(vary: &[Vary]) -> Vec<Vec<(String, serde_json::Value)>> {
+fn grid(vary: &[Vary]) -> Result<Vec<Vec<(String, serde_json::Value)>>, String> {
     let mut points = vec![Vec::new()];
     for v in vary {
         let mut next = Vec::new();
         for p in &points {
-            for value in &v.values {
+            for index in 0..v.values.len() {
                 let mut q = p.clone();
-                q.push((v.key.clone(), value.clone()));
+                q.extend(v.settings(index)?);
                 next.push(q);
             }
         }
         points = next;
     }
-    points
+    Ok(points)
 }
 
+/// A study value as `--set` text: TOML, so a table (a block's `rect`) is an inline table.
 fn value_text(v: &serde_json::Value) -> String {
     match v {
         serde_json::Value::String(s) => format!("\"{s}\""),
+        serde_json::Value::Object(map) => {
+            let entries: Vec<String> = map.iter().map(|(k, v)| format!("{k} = {}", value_text(v))).collect();
+            format!("{{{}}}", entries.join(", "))
+        }
+        serde_json::Value::Array(items) => {
+            format!("[{}]", items.iter().map(value_text).collect::<Vec<_>>().join(", "))
+        }
         other => other.to_string(),
     }
 }
@@ -102,6 +136,13 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
                 return ExitCode::from(2);
             }
         };
+    let points = match grid(&study.vary) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("{}: error: {e}", path.display());
+            return ExitCode::from(2);
+        }
+    };
     let scene_path = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
     let runs_dir = out.join("runs");
     if let Err(e) = std::fs::create_dir_all(&runs_dir) {
@@ -109,7 +150,7 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
         return ExitCode::from(1);
     }
     let mut records = Vec::new();
-    for (k, point) in grid(&study.vary).iter().enumerate() {
+    for (k, point) in points.iter().enumerate() {
         let mut overrides = study.set.clone();
         overrides.extend(point.iter().map(|(key, v)| format!("{key}={}", value_text(v))));
         let loaded = match load_scene_file(&scene_path, &overrides) {

@@ -34,7 +34,7 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
             }
         }
     }
-    let keys: Vec<String> = study.vary.iter().map(|v| v.key.clone()).collect();
+    let keys: Vec<String> = study.vary.iter().flat_map(|v| v.key.iter().chain(&v.keys).cloned()).collect();
     let mut csv = String::new();
     let mut header: Vec<String> = keys.clone();
     header.extend(

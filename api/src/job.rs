@@ -125,7 +125,7 @@ pub struct JobView {
     pub sweep_id: Option<String>,
     /// Every attempt a worker made (shown by `GET /jobs/{id}`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub history: Vec<crate::lab::AttemptView>,
+    pub history: Vec<crate::attempts::AttemptView>,
 }
 
 /// One page of jobs, newest first.

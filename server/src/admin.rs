@@ -2,12 +2,12 @@
 //! database directly), the admin API (`/admin/users…`), `GET /me`, and a job's attempt
 //! history as clients see it.
 
+use crate::admission::effective_quota;
 use crate::auth::{Caller, new_token, token_prefix};
 use crate::config::Config;
 use crate::error::ApiError;
-use crate::lab::effective_quota;
 use crate::state::AppState;
-use crate::store::lab::UserRow;
+use crate::store::users::UserRow;
 use crate::store::{JobRow, Store};
 use crate::time::{now_ms, rfc3339};
 use axum::extract::{Extension, Path, State};

@@ -2,11 +2,11 @@
 //! PostgreSQL), worker tasks that run the solver, websocket streams and stored results.
 
 pub mod admin;
+pub mod admission;
 pub mod auth;
 pub mod config;
 pub mod error;
 pub mod hub;
-pub mod lab;
 pub mod openapi;
 pub mod routes;
 pub mod state;

@@ -130,13 +130,13 @@ pub fn document() -> Value {
             }}}}
         }}
     });
-    add_lab(&mut doc);
+    add_users_quotas_sweeps(&mut doc);
     doc
 }
 
-/// The lab-server parts: bearer auth, reuse and priority on submission, attempt history,
+/// The multi-user parts: bearer auth, reuse and priority on submission, attempt history,
 /// sweeps, `/me` and the admin endpoints.
-fn add_lab(doc: &mut Value) {
+fn add_users_quotas_sweeps(doc: &mut Value) {
     let auth = json!({
         "401": error_response("Missing, invalid or revoked token (code unauthorized)"),
         "403": error_response("Admins only (code forbidden), or a per-job quota (code quota_exceeded)"),

@@ -64,11 +64,11 @@ async fn submit(
         }
         (None, None) => 0,
     };
-    let estimate = crate::lab::estimate(&scene).await?;
-    crate::lab::check_job(&state, &caller, &estimate).await?;
-    crate::lab::check_usage(&state, &caller, 1).await?;
-    let options = crate::lab::JobOptions { owner, priority, reuse, ..Default::default() };
-    let row = crate::lab::create_job(&state, &scene, &estimate, options).await?;
+    let estimate = crate::admission::estimate(&scene).await?;
+    crate::admission::check_job(&state, &caller, &estimate).await?;
+    crate::admission::check_usage(&state, &caller, 1).await?;
+    let options = crate::admission::JobOptions { owner, priority, reuse, ..Default::default() };
+    let row = crate::admission::create_job(&state, &scene, &estimate, options).await?;
     let view = job_view(&row);
     let location = view.links.self_.clone();
     Ok((StatusCode::CREATED, [(header::LOCATION, location)], Json(view)))

@@ -2,12 +2,12 @@
 //! values into one job per point (all checked before any is queued); `GET /sweeps/{id}`
 //! is the table of points, states and headline figures; `GET /sweeps` lists sweeps.
 
+use crate::admission::{JobOptions, check_job, check_usage, create_job, estimate};
 use crate::auth::Caller;
 use crate::error::ApiError;
-use crate::lab::{JobOptions, check_job, check_usage, create_job, estimate};
 use crate::state::AppState;
 use crate::store::JobRow;
-use crate::store::lab::SweepRow;
+use crate::store::sweeps::SweepRow;
 use crate::time::{now_ms, rfc3339};
 use crate::worker::job_dir;
 use axum::extract::rejection::JsonRejection;

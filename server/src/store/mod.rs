@@ -1,13 +1,7 @@
 //! The job table behind one store type: an SQLite or a PostgreSQL pool, each with its own
-//! migrations. Queries shared by both backends live here; connecting and claiming, which
-//! differ, live in the backend modules.
-
-pub mod lab;
-mod postgres;
-mod sqlite;
-
-use grainflow_api::{JobProgress, JobState};
-use sqlx::{PgPool, SqlitePool};
+//! migrations. Queries shared by both backends live here and in the topic modules (users,
+//! quotas, attempts, sweeps, job admission fields); connecting and claiming, which differ,
+//! live in the backend modules.
 
 /// Runs `$body` with `$pool` bound to whichever pool the store holds.
 macro_rules! on_pool {
@@ -18,6 +12,17 @@ macro_rules! on_pool {
         }
     };
 }
+
+pub mod attempts;
+pub mod jobs;
+mod postgres;
+pub mod quotas;
+mod sqlite;
+pub mod sweeps;
+pub mod users;
+
+use grainflow_api::{JobProgress, JobState};
+use sqlx::{PgPool, SqlitePool};
 
 /// The job table on one of the two supported databases.
 #[derive(Debug, Clone)]
@@ -180,7 +185,7 @@ impl Store {
         self.claim_fair(worker, lease_token, now_ms, lease_expires_ms, i64::MAX).await
     }
 
-    /// Claims the next queued job fairly across owners (see [`lab::CLAIM_ORDER`]): owners
+    /// Claims the next queued job fairly across owners (see [`quotas::CLAIM_ORDER`]): owners
     /// with fewer running jobs first, then the least recently served owner, then per-job
     /// priority, then submission time; owners at their running-jobs quota
     /// (`default_max_running` unless overridden per user) are skipped.

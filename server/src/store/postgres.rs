@@ -19,7 +19,7 @@ pub(super) async fn claim(
     lease_expires_ms: i64,
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
-    let sql = super::lab::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
+    let sql = super::quotas::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
     sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
         .bind(lease_token)
         .bind(lease_expires_ms)

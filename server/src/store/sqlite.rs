@@ -26,7 +26,7 @@ pub(super) async fn claim(
     lease_expires_ms: i64,
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
-    let sql = super::lab::claim_sql("");
+    let sql = super::quotas::claim_sql("");
     let mut conn = pool.acquire().await?;
     sqlx::query("BEGIN IMMEDIATE").execute(&mut *conn).await?;
     let claimed = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))

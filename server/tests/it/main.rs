@@ -2,11 +2,15 @@
 //! and uses a fresh database (an SQLite file in a temporary directory, or a PostgreSQL
 //! database created and dropped by the test).
 
+mod as_user;
+mod auth;
 mod common;
 mod concurrency;
-mod lab;
 mod lifecycle;
+mod quotas;
 mod recovery;
 mod results;
+mod reuse;
 mod submit;
+mod sweeps;
 mod workers;

@@ -1,57 +1,7 @@
-//! Lab-server types: attempt history, users and quotas, and parameter sweeps.
+//! Parameter sweeps: the request (grid or points), a point's figures and the sweep view.
 
 use crate::job::JobState;
 use serde::{Deserialize, Serialize};
-
-/// One claim of a job by a worker and how it ended (`lost` when the worker stopped
-/// heartbeating, e.g. was killed).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct AttemptView {
-    pub attempt: u32,
-    pub worker: String,
-    pub started_at: String,
-    pub ended_at: Option<String>,
-    /// `running`, `succeeded`, `failed`, `cancelled`, `requeued` or `lost`.
-    pub outcome: String,
-}
-
-/// Per-user limits; `null` in an update means the server default.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
-pub struct QuotaView {
-    pub max_running: Option<i64>,
-    pub max_queued: Option<i64>,
-    pub max_particles: Option<i64>,
-    pub max_particle_steps: Option<i64>,
-    pub max_result_bytes: Option<i64>,
-}
-
-/// A user as an admin sees it: overrides, effective limits and current use.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct UserView {
-    pub name: String,
-    pub admin: bool,
-    pub created_at: String,
-    /// Per-user overrides (`null` = default).
-    pub overrides: QuotaView,
-    /// The limits in force.
-    pub effective: QuotaView,
-    pub running: i64,
-    pub queued: i64,
-    pub result_bytes: i64,
-}
-
-/// `GET /me`: who the token belongs to, and their limits and use.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct MeView {
-    pub name: String,
-    pub admin: bool,
-    /// False on an open local server (no users, loopback).
-    pub authenticated: bool,
-    pub effective: QuotaView,
-    pub running: i64,
-    pub queued: i64,
-    pub result_bytes: i64,
-}
 
 /// One varied key path and its values (the same key paths as `--set`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -1,11 +1,12 @@
-//! Creating jobs on the lab server: the cost estimate against the particle limit and the
+//! Admission of jobs: the cost estimate against the particle limit and the
 //! caller's quotas, reuse of an identical earlier result, and the insert with priority
 //! and sweep membership. Shared by `POST /jobs` and `POST /sweeps`.
 
 use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::AppState;
-use crate::store::lab::{JobExtras, UserRow};
+use crate::store::jobs::JobExtras;
+use crate::store::users::UserRow;
 use crate::store::{JobRow, NewJob};
 use crate::time::now_ms;
 use crate::worker::job_dir;

@@ -1,0 +1,91 @@
+//! Job rows with their admission fields (priority, solver version, particle counts, sweep
+//! membership), the reuse look-up, and owner-filtered listings, on both backends.
+
+use super::{JobRow, NewJob, Store};
+
+/// Admission fields of a new job beyond [`NewJob`].
+#[derive(Debug, Clone, Default)]
+pub struct JobExtras {
+    pub priority: i64,
+    pub solver_version: String,
+    pub particles: Option<i64>,
+    pub particle_steps: Option<i64>,
+    pub sweep_id: Option<String>,
+    pub sweep_index: Option<i64>,
+    pub sweep_point_json: Option<String>,
+}
+
+impl Store {
+    /// Inserts a queued job with its admission fields.
+    pub async fn insert_with(&self, job: &NewJob, extras: &JobExtras) -> Result<(), sqlx::Error> {
+        const SQL: &str = "INSERT INTO jobs (id, owner, scene_name, scene_sha256, scene_json, state, \
+             submitted_at_ms, attempts, max_attempts, priority, solver_version, particles, particle_steps, \
+             sweep_id, sweep_index, sweep_point_json) \
+             VALUES ($1, $2, $3, $4, $5, 'queued', $6, 0, $7, $8, $9, $10, $11, $12, $13, $14)";
+        on_pool!(self, pool => sqlx::query(SQL)
+            .bind(&job.id)
+            .bind(&job.owner)
+            .bind(&job.scene_name)
+            .bind(&job.scene_sha256)
+            .bind(&job.scene_json)
+            .bind(job.submitted_at_ms)
+            .bind(job.max_attempts)
+            .bind(extras.priority)
+            .bind(&extras.solver_version)
+            .bind(extras.particles)
+            .bind(extras.particle_steps)
+            .bind(&extras.sweep_id)
+            .bind(extras.sweep_index)
+            .bind(&extras.sweep_point_json)
+            .execute(pool)
+            .await
+            .map(|_| ()))
+    }
+
+    /// Marks a just-inserted job as finished from the result of `from` (reuse).
+    pub async fn mark_reused(&self, id: &str, from: &JobRow, now_ms: i64, dir: &str) -> Result<(), sqlx::Error> {
+        const SQL: &str = "UPDATE jobs SET state = 'succeeded', reused_from = $2, started_at_ms = $3, \
+             finished_at_ms = $3, result_dir = $4, result_bytes = $5, progress_time_s = $6, \
+             progress_step = $7, progress_fraction = $8 WHERE id = $1 AND state = 'queued'";
+        on_pool!(self, pool => sqlx::query(SQL)
+            .bind(id)
+            .bind(&from.id)
+            .bind(now_ms)
+            .bind(dir)
+            .bind(from.result_bytes)
+            .bind(from.progress_time_s)
+            .bind(from.progress_step)
+            .bind(from.progress_fraction)
+            .execute(pool)
+            .await
+            .map(|_| ()))
+    }
+
+    /// The newest succeeded, not itself reused job of `owner` with this canonical scene
+    /// and solver version.
+    pub async fn reusable(&self, owner: &str, sha256: &str, version: &str) -> Result<Option<JobRow>, sqlx::Error> {
+        const SQL: &str = "SELECT * FROM jobs WHERE owner = $1 AND scene_sha256 = $2 AND solver_version = $3 \
+             AND state = 'succeeded' AND reused_from IS NULL ORDER BY finished_at_ms DESC LIMIT 1";
+        on_pool!(self, pool => sqlx::query_as::<_, JobRow>(SQL).bind(owner).bind(sha256).bind(version)
+            .fetch_optional(pool).await)
+    }
+
+    /// One page of one owner's jobs (or everyone's), newest first, with the total count.
+    pub async fn list_owned(
+        &self,
+        owner: Option<&str>,
+        state: Option<&str>,
+        limit: i64,
+        offset: i64,
+    ) -> Result<(Vec<JobRow>, i64), sqlx::Error> {
+        const LIST: &str = "SELECT * FROM jobs WHERE ($1 IS NULL OR state = $1) AND ($2 IS NULL OR owner = $2) \
+             ORDER BY submitted_at_ms DESC, id DESC LIMIT $3 OFFSET $4";
+        const COUNT: &str = "SELECT COUNT(*) FROM jobs WHERE ($1 IS NULL OR state = $1) AND ($2 IS NULL OR owner = $2)";
+        on_pool!(self, pool => {
+            let rows = sqlx::query_as::<_, JobRow>(LIST)
+                .bind(state).bind(owner).bind(limit).bind(offset).fetch_all(pool).await?;
+            let total: i64 = sqlx::query_scalar(COUNT).bind(state).bind(owner).fetch_one(pool).await?;
+            Ok((rows, total))
+        })
+    }
+}

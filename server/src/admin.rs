@@ -19,11 +19,13 @@ use grainflow_api::{AttemptView, MeView, QuotaView, UserView};
 use serde::Deserialize;
 
 pub fn router() -> Router<AppState> {
-    Router::new()
-        .route("/me", get(me))
-        .route("/admin/users", get(list_users).post(add_user_api))
-        .route("/admin/users/{name}/quota", put(set_quota_api))
-        .route("/admin/users/{name}/tokens", post(add_token_api))
+    Router::new().route("/me", get(me)).merge(
+        Router::new()
+            .route("/admin/users", get(list_users).post(add_user_api))
+            .route("/admin/users/{name}/quota", put(set_quota_api))
+            .route("/admin/users/{name}/tokens", post(add_token_api))
+            .route_layer(axum::middleware::from_fn(crate::auth::require_admin)),
+    )
 }
 
 /// `grainflow-server admin …`
@@ -118,6 +120,9 @@ fn overrides(user: &UserRow) -> QuotaView {
 
 /// Runs an admin command against the configured database and prints its result.
 pub async fn run(config: &Config, command: AdminCommand) -> Result<(), crate::BoxError> {
+    // As the server does: a new data directory is created (with the SQLite file in it).
+    std::fs::create_dir_all(&config.data_dir)
+        .map_err(|e| format!("cannot create the data directory {}: {e}", config.data_dir.display()))?;
     let store = Store::connect(&config.database_url()).await?;
     let result = run_on(&store, config, command).await;
     store.close().await;

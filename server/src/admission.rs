@@ -3,9 +3,11 @@
 //! and sweep membership. Shared by `POST /jobs` and `POST /sweeps`.
 
 use crate::auth::Caller;
+use crate::bounds::SceneLimits;
 use crate::error::ApiError;
 use crate::state::AppState;
-use crate::store::jobs::JobExtras;
+use crate::store::jobs::{Inserted, JobExtras, QueueQuota};
+use crate::store::sweeps::SweepRow;
 use crate::store::users::UserRow;
 use crate::store::{JobRow, NewJob};
 use crate::time::now_ms;
@@ -29,7 +31,7 @@ pub fn effective_quota(state: &AppState, user: Option<&UserRow>) -> QuotaView {
     }
 }
 
-fn quota_error(status: StatusCode, quota: &str, what: &str, limit: i64, current: i64, requested: i64) -> ApiError {
+pub fn quota_error(status: StatusCode, quota: &str, what: &str, limit: i64, current: i64, requested: i64) -> ApiError {
     ApiError::new(
         status,
         "quota_exceeded",
@@ -40,44 +42,56 @@ fn quota_error(status: StatusCode, quota: &str, what: &str, limit: i64, current:
     .with_details(serde_json::json!({"quota": quota, "limit": limit, "current": current, "requested": requested}))
 }
 
-/// The estimate of a scene, off the async threads.
-pub async fn estimate(scene: &Scene) -> Result<Estimate, ApiError> {
-    let scene = scene.clone();
-    tokio::task::spawn_blocking(move || grainflow_solver::estimate::estimate(&scene, None))
-        .await
-        .map_err(ApiError::internal)
+/// The per-job limits of `caller`: the server's particle and lattice limits, and for an
+/// authenticated user their particle and particle-step quotas.
+pub async fn scene_limits(state: &AppState, caller: &Caller) -> Result<SceneLimits, ApiError> {
+    let mut limits = SceneLimits {
+        max_particles: state.config.max_particles,
+        quota_particles: None,
+        quota_particle_steps: None,
+        max_lattice_cells: state.config.max_lattice_cells,
+    };
+    if caller.authenticated {
+        let user = state.store.user(&caller.name).await?;
+        let quota = effective_quota(state, user.as_ref());
+        limits.quota_particles = quota.max_particles;
+        limits.quota_particle_steps = quota.max_particle_steps;
+    }
+    Ok(limits)
 }
 
-/// The hard particle limit (413) and the caller's per-job quotas (403). Quotas apply to
-/// authenticated users; the open local server only has the hard limit.
-pub async fn check_job(state: &AppState, caller: &Caller, estimate: &Estimate) -> Result<(), ApiError> {
-    let particles = estimate.material_particles as u64;
-    if particles > state.config.max_particles {
+/// The hard particle limit (413) and the caller's per-job quotas (403), on the exact
+/// counts of the estimate: material, wall and ghost particles together.
+pub fn check_job(limits: &SceneLimits, estimate: &Estimate) -> Result<(), ApiError> {
+    let particles = estimate.total_particles as u64;
+    if particles > limits.max_particles {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             "scene_too_large",
-            format!("the scene has {particles} particles; this server accepts at most {}", state.config.max_particles),
+            format!(
+                "the scene has {particles} particles ({} material, {} walls and ghosts); this server accepts at most {}",
+                estimate.material_particles,
+                particles - estimate.material_particles as u64,
+                limits.max_particles
+            ),
         ));
     }
-    if !caller.authenticated {
-        return Ok(());
-    }
-    let user = state.store.user(&caller.name).await?;
-    let quota = effective_quota(state, user.as_ref());
-    let limit = quota.max_particles.unwrap_or(i64::MAX);
-    if particles as i64 > limit {
+    if let Some(limit) = limits.quota_particles
+        && particles as i64 > limit
+    {
         return Err(quota_error(
             StatusCode::FORBIDDEN,
             "max_particles",
-            "particles per job",
+            "particles per job (material, walls and ghosts)",
             limit,
             0,
             particles as i64,
         ));
     }
     let steps = estimate.particle_steps.min(i64::MAX as u64) as i64;
-    let limit = quota.max_particle_steps.unwrap_or(i64::MAX);
-    if steps > limit {
+    if let Some(limit) = limits.quota_particle_steps
+        && steps > limit
+    {
         return Err(quota_error(
             StatusCode::FORBIDDEN,
             "max_particle_steps",
@@ -90,37 +104,35 @@ pub async fn check_job(state: &AppState, caller: &Caller, estimate: &Estimate) -
     Ok(())
 }
 
-/// The caller's usage quotas for `new_jobs` more queued jobs (429: retry later).
-pub async fn check_usage(state: &AppState, caller: &Caller, new_jobs: i64) -> Result<(), ApiError> {
+/// The caller's usage quotas, checked by the store in the same transaction as the insert.
+pub async fn queue_quota(state: &AppState, caller: &Caller) -> Result<Option<QueueQuota>, ApiError> {
     if !caller.authenticated {
-        return Ok(());
+        return Ok(None);
     }
     let user = state.store.user(&caller.name).await?;
     let quota = effective_quota(state, user.as_ref());
-    let usage = state.store.usage(&caller.name).await?;
-    let limit = quota.max_queued.unwrap_or(i64::MAX);
-    if usage.queued + new_jobs > limit {
-        return Err(quota_error(
-            StatusCode::TOO_MANY_REQUESTS,
-            "max_queued",
-            "queued jobs",
-            limit,
-            usage.queued,
-            new_jobs,
-        ));
-    }
-    let limit = quota.max_result_bytes.unwrap_or(i64::MAX);
-    if usage.result_bytes >= limit {
-        return Err(quota_error(
+    Ok(Some(QueueQuota {
+        max_queued: quota.max_queued.unwrap_or(i64::MAX),
+        max_result_bytes: quota.max_result_bytes.unwrap_or(i64::MAX),
+    }))
+}
+
+/// The 429 of a refused insert.
+fn usage_error(refused: Inserted, new_jobs: i64) -> ApiError {
+    match refused {
+        Inserted::OverQueued { limit, current } => {
+            quota_error(StatusCode::TOO_MANY_REQUESTS, "max_queued", "queued jobs", limit, current, new_jobs)
+        }
+        Inserted::OverResultBytes { limit, current } => quota_error(
             StatusCode::TOO_MANY_REQUESTS,
             "max_result_bytes",
             "stored result bytes (delete finished jobs to free space)",
             limit,
-            usage.result_bytes,
+            current,
             0,
-        ));
+        ),
+        other => ApiError::internal(format!("unexpected insert outcome {other:?}")),
     }
-    Ok(())
 }
 
 /// How to create a job.
@@ -132,18 +144,17 @@ pub struct JobOptions {
     pub sweep_id: Option<String>,
     pub sweep_index: Option<i64>,
     pub sweep_point_json: Option<String>,
+    /// The submission's `Idempotency-Key`.
+    pub idempotency_key: Option<String>,
 }
 
-/// Inserts a job for a checked scene. With `reuse`, an earlier succeeded job of the same
-/// owner with the identical canonical scene and solver version is reused at once: its
-/// files are hard-linked (copied across file systems) into the new job's directory and
-/// the new job is `succeeded` with `reused_from` set. Failed jobs are never reused.
-pub async fn create_job(
+/// A new job row and its admission fields for a checked scene.
+pub fn new_job(
     state: &AppState,
     scene: &Scene,
     estimate: &Estimate,
-    options: JobOptions,
-) -> Result<JobRow, ApiError> {
+    options: &JobOptions,
+) -> Result<(NewJob, JobExtras), ApiError> {
     let job = NewJob {
         id: uuid::Uuid::new_v4().to_string(),
         owner: options.owner.clone(),
@@ -158,40 +169,96 @@ pub async fn create_job(
         solver_version: grainflow_solver::SOLVER_VERSION.to_string(),
         particles: Some(estimate.material_particles as i64),
         particle_steps: Some(estimate.particle_steps.min(i64::MAX as u64) as i64),
-        sweep_id: options.sweep_id,
+        sweep_id: options.sweep_id.clone(),
         sweep_index: options.sweep_index,
-        sweep_point_json: options.sweep_point_json,
+        sweep_point_json: options.sweep_point_json.clone(),
+        idempotency_key: options.idempotency_key.clone(),
     };
-    let earlier = if options.reuse {
-        state.store.reusable(&job.owner, &job.scene_sha256, &extras.solver_version).await?
-    } else {
-        None
-    };
-    state.store.insert_with(&job, &extras).await?;
-    let reused = match earlier {
-        Some(from) => {
-            let source = job_dir(state, &from.id);
-            let target = job_dir(state, &job.id);
-            let target_text = target.display().to_string();
-            match tokio::task::spawn_blocking(move || link_tree(&source, &target)).await {
-                Ok(Ok(())) => {
-                    state.store.mark_reused(&job.id, &from, now_ms(), &target_text).await?;
-                    true
-                }
-                // The earlier files are gone (deleted meanwhile): run the job instead.
-                Ok(Err(e)) => {
-                    tracing::warn!(job = %job.id, from = %from.id, "cannot reuse: {e}; the job runs");
-                    false
-                }
-                Err(e) => return Err(ApiError::internal(e)),
+    Ok((job, extras))
+}
+
+/// What [`create_jobs`] made.
+#[derive(Debug)]
+pub enum Created {
+    /// The new jobs' rows, in order.
+    New(Vec<JobRow>),
+    /// The job an earlier submission with the same idempotency key made.
+    Existing(Box<JobRow>),
+}
+
+/// Inserts checked jobs (and their sweep) in one transaction that first checks the
+/// caller's queued-jobs and result-bytes quotas (429, nothing inserted) and the
+/// idempotency key (the earlier job, or 409 for a different scene under the same key).
+/// With `reuse`, a job whose identical earlier result is found (same owner, canonical
+/// scene and solver version, succeeded, with its manifest) becomes `succeeded` at once
+/// with that result's files hard-linked (copied across file systems) into its directory.
+pub async fn create_jobs(
+    state: &AppState,
+    caller: &Caller,
+    jobs: Vec<(NewJob, JobExtras)>,
+    sweep: Option<&SweepRow>,
+    reuse: bool,
+) -> Result<Created, ApiError> {
+    let quota = queue_quota(state, caller).await?;
+    let new_jobs = jobs.len() as i64;
+    match state.store.insert_admitted(&jobs, sweep, quota).await? {
+        Inserted::Done => {}
+        Inserted::Existing(row) => {
+            if jobs.first().is_some_and(|(job, _)| job.scene_sha256 != row.scene_sha256) {
+                return Err(ApiError::conflict(
+                    "this Idempotency-Key was used for a different scene; use a new key for a new submission",
+                ));
             }
+            return Ok(Created::Existing(row));
         }
-        None => false,
-    };
-    if !reused {
-        state.wake.notify_one();
+        refused => return Err(usage_error(refused, new_jobs)),
     }
-    state.store.get(&job.id).await?.ok_or_else(|| ApiError::internal("inserted job vanished"))
+    let mut rows = Vec::with_capacity(jobs.len());
+    let mut queued = false;
+    for (job, extras) in &jobs {
+        let reused = reuse && try_reuse(state, job, extras).await?;
+        queued |= !reused;
+        rows.push(state.store.get(&job.id).await?.ok_or_else(|| ApiError::internal("inserted job vanished"))?);
+    }
+    if queued {
+        state.wake.notify_waiters();
+    }
+    Ok(Created::New(rows))
+}
+
+/// Makes `job` a copy of an identical earlier result, if there is one whose manifest is
+/// still there; false when the job must run.
+async fn try_reuse(state: &AppState, job: &NewJob, extras: &JobExtras) -> Result<bool, ApiError> {
+    let Some(from) = state.store.reusable(&job.owner, &job.scene_sha256, &extras.solver_version).await? else {
+        return Ok(false);
+    };
+    let source = job_dir(state, &from.id);
+    let target = job_dir(state, &job.id);
+    let staging = state.config.jobs_dir().join(format!(".reuse-{}", job.id));
+    let target_text = target.display().to_string();
+    let linked = tokio::task::spawn_blocking(move || {
+        if !source.join("manifest.json").is_file() {
+            return Err(std::io::Error::new(std::io::ErrorKind::NotFound, "the earlier result has no manifest.json"));
+        }
+        let linked = link_tree(&source, &staging).and_then(|_| std::fs::rename(&staging, &target));
+        if linked.is_err() {
+            let _ = std::fs::remove_dir_all(&staging);
+        }
+        linked
+    })
+    .await
+    .map_err(ApiError::internal)?;
+    match linked {
+        Ok(()) => {
+            state.store.mark_reused(&job.id, &from, now_ms(), &target_text).await?;
+            Ok(true)
+        }
+        // The earlier files are gone or incomplete (deleted meanwhile): run the job instead.
+        Err(e) => {
+            tracing::warn!(job = %job.id, from = %from.id, "cannot reuse: {e}; the job runs");
+            Ok(false)
+        }
+    }
 }
 
 /// Recreates the tree `source` at `target` with hard links, copying where linking fails.

@@ -4,12 +4,13 @@
 use crate::error::ApiError;
 use crate::state::AppState;
 use crate::store::JobRow;
-use axum::extract::{Request, State};
-use axum::http::{HeaderValue, Method, StatusCode, header};
+use axum::extract::{ConnectInfo, Request, State};
+use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
+use std::net::SocketAddr;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -20,11 +21,13 @@ pub struct Caller {
     pub name: String,
     pub admin: bool,
     pub authenticated: bool,
+    /// The submission rate-limit bucket: the token's hash (`open` on the open server).
+    pub bucket: String,
 }
 
 impl Caller {
     pub fn open() -> Self {
-        Caller { name: "anonymous".to_string(), admin: true, authenticated: false }
+        Caller { name: "anonymous".to_string(), admin: true, authenticated: false, bucket: "open".to_string() }
     }
 
     /// Whether this caller may see jobs of `owner`.
@@ -97,23 +100,24 @@ pub async fn auth_required(state: &AppState) -> Result<bool, ApiError> {
     Ok(state.store.user_count().await? > 0)
 }
 
-/// The middleware: resolves the caller (401 without a valid token where one is required),
-/// stores it as a request extension, refuses non-admins on `/admin` (403), and rate-limits
-/// submissions per token (429). `/health` and `/openapi.json` stay open.
+/// The middleware over every API route but the public ones (the routes decide, see
+/// `routes::app`): resolves the caller (401 without a valid token where one is required)
+/// and stores it as a request extension. The open local caller (no users, loopback
+/// listen address) must also connect from a loopback address.
 pub async fn authenticate(State(state): State<AppState>, mut request: Request, next: Next) -> Response {
-    let path = request.uri().path().to_string();
-    if path.ends_with("/health") || path.ends_with("/openapi.json") {
-        return next.run(request).await;
-    }
     let token = request_token(&request);
-    // The rate-limit bucket: one per token (the open local server shares one).
-    let bucket = token.as_deref().map_or_else(|| "open".to_string(), token_hash);
+    if token.as_ref().is_some_and(|t| t.len() > 256) {
+        return unauthorized("the token is invalid or has been revoked");
+    }
     let caller = match token {
-        Some(token) => match state.store.user_by_token(&token_hash(&token)).await {
-            Ok(Some(user)) => Caller { name: user.name, admin: user.is_admin, authenticated: true },
-            Ok(None) => return unauthorized("the token is invalid or has been revoked"),
-            Err(e) => return ApiError::from(e).into_response(),
-        },
+        Some(token) => {
+            let hash = token_hash(&token);
+            match state.store.user_by_token(&hash).await {
+                Ok(Some(user)) => Caller { name: user.name, admin: user.is_admin, authenticated: true, bucket: hash },
+                Ok(None) => return unauthorized("the token is invalid or has been revoked"),
+                Err(e) => return ApiError::from(e).into_response(),
+            }
+        }
         None => match auth_required(&state).await {
             Ok(true) => {
                 return unauthorized(
@@ -121,19 +125,43 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
                      ask an admin for a token (`grainflow-server admin user add NAME`)",
                 );
             }
-            Ok(false) => Caller::open(),
+            Ok(false) => {
+                let peer = request.extensions().get::<ConnectInfo<SocketAddr>>().map(|c| c.0.ip());
+                if peer.is_some_and(|ip| !ip.is_loopback()) {
+                    return unauthorized("a server without users answers only loopback clients");
+                }
+                Caller::open()
+            }
             Err(e) => return e.into_response(),
         },
     };
-    if path.contains("/admin/") && !caller.admin {
-        return ApiError::new(StatusCode::FORBIDDEN, "forbidden", "this endpoint is for admins").into_response();
+    request.extensions_mut().insert(caller);
+    next.run(request).await
+}
+
+/// The admin routes' layer: only an authenticated admin passes (403). The open local
+/// caller is not one: the first admin is made with `grainflow-server admin user add NAME
+/// --admin`.
+pub async fn require_admin(request: Request, next: Next) -> Response {
+    match request.extensions().get::<Caller>() {
+        Some(caller) if caller.admin && caller.authenticated => next.run(request).await,
+        Some(caller) if !caller.authenticated => ApiError::new(
+            StatusCode::FORBIDDEN,
+            "forbidden",
+            "user administration needs an admin token; make the first admin with \
+             `grainflow-server admin user add NAME --admin`",
+        )
+        .into_response(),
+        _ => ApiError::new(StatusCode::FORBIDDEN, "forbidden", "this endpoint is for admins").into_response(),
     }
-    if request.method() == Method::POST
-        && (path.ends_with("/jobs") || path.ends_with("/sweeps"))
-        && let Err(retry_after_s) = state.limiter.check(&bucket)
-    {
-        let limiter = &state.limiter;
-        let mut response = ApiError::new(
+}
+
+/// Takes one submission from the caller's bucket (one per token; the open local server
+/// shares one), or the 429 with `Retry-After`.
+pub fn rate_limit(state: &AppState, caller: &Caller) -> Result<(), ApiError> {
+    let limiter = &state.limiter;
+    limiter.check(&caller.bucket).map_err(|retry_after_s| {
+        let mut error = ApiError::new(
             StatusCode::TOO_MANY_REQUESTS,
             "rate_limited",
             format!(
@@ -142,16 +170,10 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
             ),
         )
         .with_details(serde_json::json!({"burst": limiter.burst, "rate_per_s": limiter.rate_per_s,
-            "retry_after_s": retry_after_s}))
-        .into_response();
-        let secs = retry_after_s.ceil().max(1.0) as u64;
-        if let Ok(value) = HeaderValue::from_str(&secs.to_string()) {
-            response.headers_mut().insert(header::RETRY_AFTER, value);
-        }
-        return response;
-    }
-    request.extensions_mut().insert(caller);
-    next.run(request).await
+            "retry_after_s": retry_after_s}));
+        error.retry_after_s = Some(retry_after_s.ceil().clamp(1.0, 86_400.0) as u64);
+        error
+    })
 }
 
 /// A token bucket per API token: `burst` submissions at once, refilled at `rate_per_s`.

@@ -48,9 +48,25 @@ pub struct Config {
     /// Require a token even on a loopback address with no users.
     #[arg(long, env = "GRAINFLOW_REQUIRE_AUTH")]
     pub require_auth: bool,
-    /// Largest particle count of any job (413 above it).
+    /// Largest particle count of any job, material, wall and ghost particles together
+    /// (413 above it; bounded from the geometry before anything is built).
     #[arg(long, env = "GRAINFLOW_MAX_PARTICLES", default_value_t = 5_000_000)]
     pub max_particles: u64,
+    /// Most lattice cells the discretisation of a job's walls may scan (their bounding
+    /// box at the particle spacing; 413 above it).
+    #[arg(long, env = "GRAINFLOW_MAX_LATTICE_CELLS", default_value_t = 25_000_000)]
+    pub max_lattice_cells: u64,
+    /// Largest total size of a request's headers, bytes (431 above it).
+    #[arg(long, env = "GRAINFLOW_MAX_HEADER_BYTES", default_value_t = 32 * 1024)]
+    pub max_header_bytes: usize,
+    /// Time limit of validating and estimating one submission (a sweep's points together), ms
+    /// (503 after it).
+    #[arg(long, env = "GRAINFLOW_VALIDATION_TIMEOUT_MS", default_value_t = 30_000)]
+    pub validation_timeout_ms: u64,
+    /// Validations (of submissions, sweeps, `/scenes/validate`) run at once, each on a
+    /// blocking thread; more wait, within their time limit.
+    #[arg(long, env = "GRAINFLOW_MAX_CONCURRENT_VALIDATIONS", default_value_t = 2)]
+    pub max_concurrent_validations: usize,
     /// Most points in one sweep.
     #[arg(long, env = "GRAINFLOW_MAX_SWEEP_POINTS", default_value_t = 1_000)]
     pub max_sweep_points: usize,

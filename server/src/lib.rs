@@ -4,6 +4,7 @@
 pub mod admin;
 pub mod admission;
 pub mod auth;
+pub mod bounds;
 pub mod config;
 pub mod error;
 pub mod hub;
@@ -11,7 +12,9 @@ pub mod openapi;
 pub mod routes;
 pub mod state;
 pub mod store;
+pub mod strict_json;
 pub mod time;
+pub mod validation;
 pub mod worker;
 
 pub use config::Config;
@@ -61,7 +64,10 @@ pub async fn start(mut config: Config, listener: TcpListener) -> Result<Service,
         let stopping = async move {
             let _ = shutdown.wait_for(|stop| *stop).await;
         };
-        if let Err(e) = axum::serve(listener, router).with_graceful_shutdown(stopping).await {
+        if let Err(e) = axum::serve(listener, router.into_make_service_with_connect_info::<SocketAddr>())
+            .with_graceful_shutdown(stopping)
+            .await
+        {
             tracing::error!("http server: {e}");
         }
     });

@@ -10,7 +10,7 @@ use grainflow_solver::run::CancelFlag;
 use std::collections::HashMap;
 use std::ops::Deref;
 use std::sync::{Arc, Mutex};
-use tokio::sync::{Notify, watch};
+use tokio::sync::{Notify, Semaphore, watch};
 
 /// Everything handlers and workers share.
 #[derive(Debug)]
@@ -26,6 +26,8 @@ pub struct App {
     pub running: Mutex<HashMap<String, CancelFlag>>,
     /// Per-token submission rate limit.
     pub limiter: crate::auth::RateLimiter,
+    /// Permits of the validations that may run at once (`--max-concurrent-validations`).
+    pub validations: Arc<Semaphore>,
 }
 
 /// The state handed to axum: a cheap clone of `Arc<App>`.
@@ -48,6 +50,7 @@ impl AppState {
             shutdown: watch::Sender::new(false),
             limiter: crate::auth::RateLimiter::new(config.submit_rate_per_s, config.submit_burst),
             running: Mutex::new(HashMap::new()),
+            validations: Arc::new(Semaphore::new(config.max_concurrent_validations.max(1))),
             config,
         }))
     }

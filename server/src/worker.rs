@@ -5,7 +5,7 @@
 
 use crate::hub::JobChannel;
 use crate::state::AppState;
-use crate::store::{JobRow, Outcome};
+use crate::store::{JobRow, Outcome, Publish};
 use crate::time::now_ms;
 use axum::body::Bytes;
 use grainflow_api::{FrameView, JobProgress, JobState, StreamProgress, encode_frame};
@@ -161,21 +161,41 @@ pub fn dir_size(dir: &Path) -> u64 {
         .sum()
 }
 
-/// Creates `dir`, or empties it of everything but `log.txt`.
-fn clear_except_log(dir: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    for entry in std::fs::read_dir(dir)? {
-        let entry = entry?;
-        if entry.file_name() == "log.txt" {
-            continue;
-        }
-        if entry.file_type()?.is_dir() {
-            std::fs::remove_dir_all(entry.path())?;
-        } else {
-            std::fs::remove_file(entry.path())?;
+/// The working directory of one attempt: `attempts/<job>/<lease token>/` in the data
+/// directory (the same file system as `jobs/`, so that publishing is one rename).
+pub fn attempt_dir(state: &AppState, id: &str, token: &str) -> PathBuf {
+    attempts_of(state, id).join(token)
+}
+
+/// The attempts' directories of a job.
+pub fn attempts_of(state: &AppState, id: &str) -> PathBuf {
+    state.config.data_dir.join("attempts").join(id)
+}
+
+/// The log of every attempt of a job (oldest first), then `own`: what the published
+/// `log.txt` holds.
+fn merged_log(attempts: &Path, own: &Path) -> std::io::Result<()> {
+    let mut logs: Vec<(std::time::SystemTime, PathBuf)> = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(attempts) {
+        for entry in entries.flatten() {
+            let log = entry.path().join("log.txt");
+            if entry.path() != own
+                && let Ok(meta) = std::fs::metadata(&log)
+            {
+                logs.push((meta.modified().unwrap_or(std::time::UNIX_EPOCH), log));
+            }
         }
     }
-    Ok(())
+    if logs.is_empty() {
+        return Ok(());
+    }
+    logs.sort();
+    let mut text = String::new();
+    for (_, log) in &logs {
+        text.push_str(&std::fs::read_to_string(log).unwrap_or_default());
+    }
+    text.push_str(&std::fs::read_to_string(own.join("log.txt")).unwrap_or_default());
+    std::fs::write(own.join("log.txt"), text)
 }
 
 /// The result directory of a job.
@@ -185,22 +205,23 @@ pub fn job_dir(state: &AppState, id: &str) -> PathBuf {
 
 async fn run_job(state: &AppState, job: JobRow, token: String) {
     let id = job.id.clone();
-    let out_dir = job_dir(state, &id);
+    let out_dir = attempt_dir(state, &id, &token);
     let channel = state.hub.channel(&id);
     channel.progress.send_replace(None);
     state.hub.notify_state(&id, JobState::Running);
 
-    // A fresh directory per attempt (keeping the log of earlier attempts), so a re-run
-    // never mixes with a dead attempt's files.
+    // Each attempt writes only into its own directory; the result becomes the job's by
+    // one rename under the lease when the attempt finishes (see `finish`), so a stale
+    // attempt can change nothing a user downloads.
     let prepare_dir = out_dir.clone();
-    let prepared = tokio::task::spawn_blocking(move || clear_except_log(&prepare_dir))
+    let prepared = tokio::task::spawn_blocking(move || std::fs::create_dir_all(&prepare_dir))
         .await
         .unwrap_or_else(|e| Err(std::io::Error::other(e)));
     if let Err(e) = prepared {
-        finish(state, &id, &token, failure(format!("cannot prepare result directory: {e}"))).await;
+        finish(state, &id, &token, failure(format!("cannot prepare the attempt's directory: {e}")), false).await;
         return;
     }
-    let dir_text = out_dir.display().to_string();
+    let dir_text = job_dir(state, &id).display().to_string();
     if !matches!(state.store.set_result_dir(&id, &token, &dir_text).await, Ok(true)) {
         tracing::warn!(job = %id, "lease lost before start");
         return;
@@ -213,7 +234,7 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     let scene: Scene = match serde_json::from_str(&job.scene_json) {
         Ok(scene) => scene,
         Err(e) => {
-            finish(state, &id, &token, failure(format!("stored scene unreadable: {e}"))).await;
+            finish(state, &id, &token, failure(format!("stored scene unreadable: {e}")), true).await;
             return;
         }
     };
@@ -297,7 +318,7 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
             outcome.error.as_deref().map(|e| format!(" ({e})")).unwrap_or_default()
         ),
     );
-    finish(state, &id, &token, outcome).await;
+    finish(state, &id, &token, outcome, true).await;
 }
 
 fn progress_of(p: StreamProgress) -> JobProgress {
@@ -314,13 +335,35 @@ fn failure(message: String) -> Outcome {
     }
 }
 
-async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
-    let dir = job_dir(state, id);
-    outcome.result_bytes = Some(tokio::task::spawn_blocking(move || dir_size(&dir)).await.unwrap_or(0) as i64);
-    match state.store.finish(id, token, now_ms(), &outcome).await {
+/// Writes the outcome under the lease; with `publish`, the attempt's directory (its log
+/// preceded by the earlier attempts') becomes the job's result directory by a rename made
+/// while the store holds the job's row with this attempt's lease.
+async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome, publish: bool) {
+    let own = attempt_dir(state, id, token);
+    let attempts = attempts_of(state, id);
+    let measured = own.clone();
+    outcome.result_bytes = Some(
+        tokio::task::spawn_blocking(move || {
+            if let Err(e) = merged_log(&attempts, &measured) {
+                tracing::warn!("cannot merge the attempts' logs: {e}");
+            }
+            dir_size(&measured)
+        })
+        .await
+        .unwrap_or(0) as i64,
+    );
+    let published = Publish {
+        from: own,
+        to: job_dir(state, id),
+        replaced: attempts_of(state, id).join(format!("replaced-{token}")),
+    };
+    let publish = publish.then_some(&published);
+    match state.store.finish_with(id, token, now_ms(), &outcome, publish).await {
         Ok(true) => {
             tracing::info!(job = %id, state = %outcome.state, "finished");
             state.hub.finish(id, outcome.state);
+            let attempts = attempts_of(state, id);
+            let _ = tokio::task::spawn_blocking(move || std::fs::remove_dir_all(attempts)).await;
         }
         Ok(false) => {
             let _ = state.store.attempt_ended(id, token, "lost", now_ms()).await;

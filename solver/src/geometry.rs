@@ -329,3 +329,139 @@ pub fn discretise(scene: &Scene) -> Discretised {
     }
     Discretised { position, velocity, kind, wall_of, material_count, wall_count }
 }
+
+/// Upper bounds on what discretising a scene makes and costs, computed from the shapes
+/// alone (constant work per block, wall and polyline segment, never enumerating the
+/// lattice), for refusing an oversized scene before any of it is built. Counts are `f64`
+/// so that absurd scenes (l = 1e-12 m over 80 m) give huge finite or infinite bounds
+/// rather than overflow.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LatticeBounds {
+    /// Material particles: lattice points in the blocks' bounds inside the domain.
+    pub material: f64,
+    /// Wall and ghost particles: the solid cells within the ghost reach of a surface.
+    pub solid: f64,
+    /// Lattice cells the discretisation scans for solids (the solids' bounding box).
+    pub scan_cells: f64,
+}
+
+impl LatticeBounds {
+    /// Material, wall and ghost particles together.
+    pub fn particles(&self) -> f64 {
+        self.material + self.solid
+    }
+}
+
+/// Lattice points of spacing `l` inside a closed interval of length `w` (at most).
+fn points_in(w: f64, l: f64) -> f64 {
+    if w.is_nan() || w < 0.0 { 0.0 } else { (w / l).floor() + 1.0 }
+}
+
+/// Upper bounds on the particles and the scan of [`discretise`] for `scene`, which need
+/// not be validated: with a spacing that is not a positive number every bound is 0 (the
+/// validator refuses the scene before anything is discretised).
+pub fn lattice_bounds(scene: &Scene) -> LatticeBounds {
+    let l = scene.numerics.particle_spacing_m;
+    if l.is_nan() || l <= 0.0 {
+        return LatticeBounds::default();
+    }
+    let d = &scene.domain;
+    let clip = |k: usize, lo: f64, hi: f64| hi.min(d.max_m[k]) - lo.max(d.min_m[k]);
+    let mut material = 0.0;
+    for b in &scene.blocks {
+        let (lo, hi) = b.bounds();
+        let in_box = points_in(clip(0, lo[0], hi[0]), l) * points_in(clip(1, lo[1], hi[1]), l);
+        let bound = match (&b.rect, &b.polygon) {
+            (None, Some(poly)) if poly.len() >= 3 => {
+                // Each point's l × l cell lies in the polygon grown by l/√2: the fan's
+                // area covers the polygon's, the perimeter term the growth.
+                let (mut area, mut perimeter) = (0.0, 0.0);
+                for k in 0..poly.len() {
+                    let (a, c) = (poly[k], poly[(k + 1) % poly.len()]);
+                    perimeter += ((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2)).sqrt();
+                    let (p0, q) = (poly[0], [a[0] - poly[0][0], a[1] - poly[0][1]]);
+                    let r = [c[0] - p0[0], c[1] - p0[1]];
+                    area += (q[0] * r[1] - q[1] * r[0]).abs() / 2.0;
+                }
+                in_box.min(area / (l * l) + 2.0 * perimeter / l + poly.len() as f64 + 4.0)
+            }
+            _ => in_box,
+        };
+        material += bound;
+    }
+    // The same reach as `discretise`, with the support ratio clamped to its valid range.
+    let support =
+        if scene.numerics.support_ratio.is_finite() { scene.numerics.support_ratio.clamp(2.0, 6.0) } else { 6.0 };
+    let window = (support + 1.0 + 1e-9).ceil() + 1.0;
+    let mut scene = scene.clone();
+    scene.numerics.support_ratio = support;
+    let solid = Solid::new(&scene);
+    let mut kept = 0.0;
+    for s in &solid.shapes {
+        kept += match &s.kind {
+            ShapeKind::Rect { min, max } => {
+                let (nx, ny) = (points_in(max[0] - min[0], l), points_in(max[1] - min[1], l));
+                (nx * ny).min(2.0 * (nx + ny) * window)
+            }
+            ShapeKind::Band { length, thickness, .. } => {
+                let (long, wide) = (length + 2.0 * thickness, *thickness);
+                long * wide / (l * l) + 4.0 * (long + wide) / l + 4.0
+            }
+        };
+    }
+    let scan_cells = match solid.bounds() {
+        None => 0.0,
+        Some((lo, hi)) => {
+            let across = if scene.physics.periodic_x { d.max_m[0] - d.min_m[0] } else { hi[0] - lo[0] };
+            (points_in(across, l) + 2.0) * (points_in(hi[1] - lo[1], l) + 2.0)
+        }
+    };
+    LatticeBounds { material, solid: kept, scan_cells }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bounds hold for every shipped scene (and its coarse test resolution), and are
+    /// tight enough not to refuse a scene far below a limit.
+    #[test]
+    fn lattice_bounds_cover_the_shipped_cases() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases");
+        let mut checked = 0;
+        for sub in ["", "hard/"] {
+            for entry in std::fs::read_dir(format!("{dir}/{sub}")).unwrap().flatten() {
+                let path = entry.path();
+                if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                    continue;
+                }
+                for sets in [vec![], vec!["numerics.particle_spacing_m=0.005".to_string()]] {
+                    let Ok(loaded) = crate::scene::load_scene_file(&path, &sets) else { continue };
+                    let scene = loaded.scene;
+                    let exact = discretise(&scene);
+                    let bounds = lattice_bounds(&scene);
+                    let solid = (exact.position.len() - exact.material_count) as f64;
+                    let material = exact.material_count as f64;
+                    let name = path.display();
+                    assert!(bounds.material >= material, "{name}: {bounds:?} vs {material} material");
+                    assert!(bounds.solid >= solid, "{name}: {bounds:?} vs {solid} solid");
+                    assert!(bounds.particles() <= 2.0 * (material + solid) + 1000.0, "{name}: {bounds:?} loose");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 10, "{checked} scenes checked");
+    }
+
+    #[test]
+    fn lattice_bounds_of_a_huge_floor_are_huge_and_cheap() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/column_collapse.toml");
+        let mut scene = crate::scene::load_scene_file(std::path::Path::new(path), &[]).unwrap().scene;
+        scene.numerics.particle_spacing_m = 2e-6;
+        scene.walls[0].rect = Some(crate::scene::Rect { min_m: [-40.0, -20.0], max_m: [40.0, 0.0] });
+        let bounds = lattice_bounds(&scene);
+        assert!(bounds.scan_cells > 1e14 && bounds.particles() > 1e9, "{bounds:?}");
+        scene.numerics.particle_spacing_m = 0.0;
+        assert_eq!(lattice_bounds(&scene), LatticeBounds::default());
+    }
+}

@@ -1,16 +1,17 @@
 //! Job resources: submit, list, show, cancel, delete.
 
-use super::scenes::parse_scene;
+use super::scenes::{load_scene, read_scene};
+use crate::admission::Created;
 use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::{AppState, job_view};
 use crate::time::now_ms;
 use crate::worker::job_dir;
 use axum::body::Bytes;
-use axum::extract::rejection::BytesRejection;
+use axum::extract::rejection::{BytesRejection, QueryRejection};
 use axum::extract::{Extension, Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use grainflow_api::{JobList, JobState, JobView};
@@ -35,15 +36,36 @@ struct SubmitQuery {
     priority: Option<i64>,
 }
 
+/// Header naming one submission: a retry with the same key from the same owner returns
+/// the first job (200) instead of making another.
+pub const IDEMPOTENCY_HEADER: &str = "idempotency-key";
+
+/// Longest accepted `Idempotency-Key`, bytes.
+pub const MAX_IDEMPOTENCY_KEY_BYTES: usize = 200;
+
+fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
+    let Some(value) = headers.get(IDEMPOTENCY_HEADER) else {
+        return Ok(None);
+    };
+    let key = value.to_str().map(str::trim).unwrap_or("");
+    if key.is_empty() || key.len() > MAX_IDEMPOTENCY_KEY_BYTES || !key.chars().all(|c| c.is_ascii_graphic()) {
+        return Err(ApiError::bad_request(format!(
+            "Idempotency-Key must be 1 to {MAX_IDEMPOTENCY_KEY_BYTES} printable ASCII characters"
+        )));
+    }
+    Ok(Some(key.to_string()))
+}
+
 async fn submit(
     State(state): State<AppState>,
     Extension(caller): Extension<Caller>,
-    Query(query): Query<SubmitQuery>,
+    query: Result<Query<SubmitQuery>, QueryRejection>,
     headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<impl IntoResponse, ApiError> {
-    let loaded = parse_scene(&headers, body)?;
-    let scene = loaded.scene;
+) -> Result<Response, ApiError> {
+    let Query(query) = query.map_err(super::query_error)?;
+    crate::auth::rate_limit(&state, &caller)?;
+    let input = read_scene(&headers, body)?;
     // An authenticated job belongs to its user; the open local server keeps the owner header.
     let owner = if caller.authenticated {
         caller.name.clone()
@@ -55,6 +77,9 @@ async fn submit(
             .or(query.owner)
             .unwrap_or_else(|| "anonymous".to_string())
     };
+    if owner.len() > 64 {
+        return Err(ApiError::bad_request("the owner name has more than 64 bytes"));
+    }
     let header_value = |name: &str| headers.get(name).and_then(|v| v.to_str().ok()).map(str::trim);
     let reuse = query.reuse.unwrap_or(false) || matches!(header_value("x-grainflow-reuse"), Some("true" | "1"));
     let priority = match (query.priority, header_value("x-grainflow-priority")) {
@@ -64,14 +89,17 @@ async fn submit(
         }
         (None, None) => 0,
     };
-    let estimate = crate::admission::estimate(&scene).await?;
-    crate::admission::check_job(&state, &caller, &estimate).await?;
-    crate::admission::check_usage(&state, &caller, 1).await?;
-    let options = crate::admission::JobOptions { owner, priority, reuse, ..Default::default() };
-    let row = crate::admission::create_job(&state, &scene, &estimate, options).await?;
+    let idempotency_key = idempotency_key(&headers)?;
+    let (scene, estimate) = load_scene(&state, &caller, input).await?;
+    let options = crate::admission::JobOptions { owner, priority, reuse, idempotency_key, ..Default::default() };
+    let job = crate::admission::new_job(&state, &scene, &estimate, &options)?;
+    let (status, row) = match crate::admission::create_jobs(&state, &caller, vec![job], None, reuse).await? {
+        Created::New(mut rows) => (StatusCode::CREATED, rows.pop().ok_or_else(|| ApiError::internal("no job"))?),
+        Created::Existing(row) => (StatusCode::OK, *row),
+    };
     let view = job_view(&row);
     let location = view.links.self_.clone();
-    Ok((StatusCode::CREATED, [(header::LOCATION, location)], Json(view)))
+    Ok((status, [(header::LOCATION, location)], Json(view)).into_response())
 }
 
 #[derive(Debug, Deserialize)]
@@ -84,8 +112,9 @@ struct ListQuery {
 async fn list(
     State(state): State<AppState>,
     Extension(caller): Extension<Caller>,
-    Query(query): Query<ListQuery>,
+    query: Result<Query<ListQuery>, QueryRejection>,
 ) -> Result<Json<JobList>, ApiError> {
+    let Query(query) = query.map_err(super::query_error)?;
     let filter = match query.state.as_deref() {
         None | Some("") => None,
         Some(s) => Some(s.parse::<JobState>().map_err(ApiError::bad_request)?),
@@ -154,10 +183,11 @@ async fn delete(
     if !state.store.delete_finished(&id).await? {
         return Err(ApiError::not_found("job"));
     }
-    let dir = job_dir(&state, &id);
-    match tokio::fs::remove_dir_all(&dir).await {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e.into()),
-        _ => {}
+    for dir in [job_dir(&state, &id), crate::worker::attempts_of(&state, &id)] {
+        match tokio::fs::remove_dir_all(&dir).await {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e.into()),
+            _ => {}
+        }
     }
     Ok(StatusCode::NO_CONTENT)
 }

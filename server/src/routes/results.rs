@@ -120,9 +120,29 @@ async fn file(
 ) -> Result<Response, ApiError> {
     let (dir, _) = existing_dir(&state, &caller, &id).await?;
     let full = resolve_inside(&dir, &path)?;
-    let bytes = tokio::fs::read(&full).await?;
-    Ok(([(header::CONTENT_TYPE, content_type(&full))], bytes).into_response())
+    let file = tokio::fs::File::open(&full).await?;
+    let length = file.metadata().await?.len();
+    // Streamed in chunks: memory per download stays one chunk, whatever the file's size.
+    let stream = futures_util::stream::unfold(file, |mut file| async move {
+        let mut chunk = vec![0u8; FILE_CHUNK];
+        match tokio::io::AsyncReadExt::read(&mut file, &mut chunk).await {
+            Ok(0) => None,
+            Ok(n) => {
+                chunk.truncate(n);
+                Some((Ok::<_, std::io::Error>(Bytes::from(chunk)), file))
+            }
+            Err(e) => Some((Err(e), file)),
+        }
+    });
+    Ok((
+        [(header::CONTENT_TYPE, content_type(&full).to_string()), (header::CONTENT_LENGTH, length.to_string())],
+        Body::from_stream(stream),
+    )
+        .into_response())
 }
+
+/// Bytes read and sent at a time by a file download.
+const FILE_CHUNK: usize = 64 * 1024;
 
 /// Sends what the tar builder writes to the response body in chunks.
 struct ChannelWriter {

@@ -1,14 +1,17 @@
 //! Scene parsing from request bodies, and `POST /scenes/validate`.
 
+use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::AppState;
+use crate::validation::{SceneInput, Submission, load_all};
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
+use axum::extract::{Extension, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::routing::post;
 use axum::{Json, Router};
 use grainflow_api::ValidateResponse;
-use grainflow_solver::scene::{LoadedScene, SceneFormat, load_scene_str};
+use grainflow_solver::scene::{Scene, SceneFormat};
 
 pub fn router() -> Router<AppState> {
     Router::new().route("/scenes/validate", post(validate))
@@ -20,10 +23,18 @@ pub const OVERRIDE_HEADER: &str = "x-grainflow-override";
 /// Header carrying overrides as one JSON array of `key=value` strings.
 pub const OVERRIDES_JSON_HEADER: &str = "x-grainflow-overrides";
 
+/// A scene as a request carries it: text, format and overrides, bounded but not parsed.
+#[derive(Debug, Clone)]
+pub struct SceneText {
+    pub text: String,
+    pub format: SceneFormat,
+    pub overrides: Vec<String>,
+}
+
 /// Reads a scene from a body: TOML by default or for `*/toml` (and curl's default form
-/// type), JSON for `*/json`.
-/// Invalid scenes give 422 with every error in `details`; oversized bodies 413.
-pub fn parse_scene(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<LoadedScene, ApiError> {
+/// type), JSON for `*/json`; overrides from the headers. Checks the bounds of
+/// [`crate::bounds`] on the text and the overrides; oversized bodies are 413.
+pub fn read_scene(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<SceneText, ApiError> {
     let body = body.map_err(|rejection| {
         let status = rejection.status();
         if status == StatusCode::PAYLOAD_TOO_LARGE {
@@ -53,30 +64,55 @@ pub fn parse_scene(headers: &HeaderMap, body: Result<Bytes, BytesRejection>) -> 
         ));
     };
     let text = std::str::from_utf8(&body).map_err(|_| ApiError::bad_request("scene body is not UTF-8"))?;
-    let mut overrides: Vec<String> =
-        headers.get_all(OVERRIDE_HEADER).iter().filter_map(|v| v.to_str().ok()).map(str::to_string).collect();
+    let mut overrides: Vec<String> = Vec::new();
+    for value in headers.get_all(OVERRIDE_HEADER).iter() {
+        let value =
+            value.to_str().map_err(|_| ApiError::bad_request(format!("{OVERRIDE_HEADER} is not ASCII text")))?;
+        overrides.push(value.to_string());
+        crate::bounds::check_overrides(&overrides)?;
+    }
     // Browsers join repeated headers with ", ", so the dashboard sends a JSON array instead.
     for value in headers.get_all(OVERRIDES_JSON_HEADER).iter() {
+        let text = value.to_str().unwrap_or("");
+        if crate::bounds::nesting(text, SceneFormat::Json) > 1 {
+            return Err(ApiError::bad_request(format!("{OVERRIDES_JSON_HEADER} must be a JSON array of strings")));
+        }
         let list: Vec<String> = serde_json::from_slice(value.as_bytes()).map_err(|e| {
             ApiError::bad_request(format!("{OVERRIDES_JSON_HEADER} must be a JSON array of strings: {e}"))
         })?;
         overrides.extend(list);
     }
-    load_scene_str(text, format, "request body", &overrides).map_err(|errors| {
-        let count = errors.0.len();
-        ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "invalid_scene", format!("the scene has {count} error(s)"))
-            .with_details(serde_json::to_value(&errors.0).unwrap_or_default())
-    })
+    crate::bounds::check_overrides(&overrides)?;
+    crate::bounds::check_scene_text(text, format)?;
+    Ok(SceneText { text: text.to_string(), format, overrides })
 }
 
-async fn validate(headers: HeaderMap, body: Result<Bytes, BytesRejection>) -> Result<Json<ValidateResponse>, ApiError> {
-    let loaded = parse_scene(&headers, body)?;
-    let scene = loaded.scene;
+/// Loads, validates and estimates one scene of a request off the async runtime (see
+/// [`crate::validation`]), within the caller's limits.
+pub async fn load_scene(
+    state: &AppState,
+    caller: &Caller,
+    scene: SceneText,
+) -> Result<(Scene, grainflow_solver::estimate::Estimate), ApiError> {
+    let limits = crate::admission::scene_limits(state, caller).await?;
+    let submission = Submission {
+        text: scene.text.into(),
+        format: scene.format,
+        inputs: vec![SceneInput { overrides: scene.overrides, point: None }],
+        limits,
+    };
+    let mut loaded = load_all(state, submission).await?;
+    loaded.pop().ok_or_else(|| ApiError::internal("no scene loaded"))
+}
+
+async fn validate(
+    State(state): State<AppState>,
+    Extension(caller): Extension<Caller>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<ValidateResponse>, ApiError> {
+    let (scene, estimate) = load_scene(&state, &caller, read_scene(&headers, body)?).await?;
     // Without a calibrated throughput the estimate carries counts and steps, no wall time.
-    let for_estimate = scene.clone();
-    let estimate = tokio::task::spawn_blocking(move || grainflow_solver::estimate::estimate(&for_estimate, None))
-        .await
-        .map_err(ApiError::internal)?;
     Ok(Json(ValidateResponse {
         valid: true,
         scene_name: scene.name.clone(),

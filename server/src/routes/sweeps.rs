@@ -2,13 +2,14 @@
 //! values into one job per point (all checked before any is queued); `GET /sweeps/{id}`
 //! is the table of points, states and headline figures; `GET /sweeps` lists sweeps.
 
-use crate::admission::{JobOptions, check_job, check_usage, create_job, estimate};
+use crate::admission::{JobOptions, create_jobs, new_job};
 use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::AppState;
 use crate::store::JobRow;
 use crate::store::sweeps::SweepRow;
 use crate::time::{now_ms, rfc3339};
+use crate::validation::{SceneInput, Submission, load_all};
 use crate::worker::job_dir;
 use axum::extract::rejection::JsonRejection;
 use axum::extract::{Extension, Path, State};
@@ -17,7 +18,7 @@ use axum::response::IntoResponse;
 use axum::routing::get;
 use axum::{Json, Router};
 use grainflow_api::{JobState, SweepFigures, SweepPointView, SweepRequest, SweepView};
-use grainflow_solver::scene::{SceneFormat, load_scene_str};
+use grainflow_solver::scene::SceneFormat;
 use serde_json::{Map, Value};
 use std::collections::BTreeMap;
 
@@ -97,6 +98,7 @@ async fn create(
     Extension(caller): Extension<Caller>,
     body: Result<Json<SweepRequest>, JsonRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
+    crate::auth::rate_limit(&state, &caller)?;
     let Json(request) = body.map_err(|rejection| {
         let status = rejection.status();
         let code = if status == StatusCode::PAYLOAD_TOO_LARGE { "payload_too_large" } else { "bad_request" };
@@ -108,58 +110,50 @@ async fn create(
         Some(other) => return Err(ApiError::bad_request(format!("format must be toml or json, not `{other}`"))),
     };
     let (keys, points) = expand(&request, state.config.max_sweep_points)?;
+    for key in &keys {
+        crate::bounds::check_key_path(key)?;
+    }
+    crate::bounds::check_overrides(&request.overrides)?;
+    crate::bounds::check_scene_text(&request.scene, format)?;
 
     // Every point loads, validates and passes the per-job limits before anything is queued.
-    let mut prepared = Vec::with_capacity(points.len());
-    let mut problems = Vec::new();
+    let mut inputs = Vec::with_capacity(points.len());
     for (index, point) in points.iter().enumerate() {
         let mut overrides = request.overrides.clone();
         overrides.extend(point.iter().map(|(k, v)| override_of(k, v)));
-        match load_scene_str(&request.scene, format, &format!("sweep point {index}"), &overrides) {
-            Ok(loaded) => prepared.push((index, point, loaded.scene)),
-            Err(errors) => problems.push(serde_json::json!({"point": index, "values": point, "errors": errors.0})),
-        }
-    }
-    if !problems.is_empty() {
-        return Err(ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "invalid_scene",
-            format!("{} of {} sweep points are invalid scenes", problems.len(), points.len()),
-        )
-        .with_details(Value::Array(problems)));
-    }
-    let mut estimated = Vec::with_capacity(prepared.len());
-    for (index, point, scene) in prepared {
-        let est = estimate(&scene).await?;
-        check_job(&state, &caller, &est).await.map_err(|mut e| {
+        let own: Vec<String> = point.iter().map(|(k, v)| override_of(k, v)).collect();
+        crate::bounds::check_overrides(&own).map_err(|mut e| {
             e.body.error.message = format!("sweep point {index}: {}", e.body.error.message);
             e
         })?;
-        estimated.push((index, point, scene, est));
+        inputs.push(SceneInput { overrides, point: Some((index, Value::Object(point.clone()))) });
     }
-    check_usage(&state, &caller, estimated.len() as i64).await?;
+    let limits = crate::admission::scene_limits(&state, &caller).await?;
+    let submission = Submission { text: request.scene.as_str().into(), format, inputs, limits };
+    let loaded = load_all(&state, submission).await?;
 
     let owner = if caller.authenticated { caller.name.clone() } else { "anonymous".to_string() };
     let sweep = SweepRow {
         id: uuid::Uuid::new_v4().to_string(),
         owner: owner.clone(),
-        name: request.name.clone().unwrap_or_else(|| estimated[0].2.name.clone()),
+        name: request.name.clone().unwrap_or_else(|| loaded[0].0.name.clone()),
         keys_json: serde_json::to_string(&keys).map_err(ApiError::internal)?,
         created_at_ms: now_ms(),
     };
-    state.store.insert_sweep(&sweep).await?;
-    for (index, point, scene, est) in &estimated {
+    let mut jobs = Vec::with_capacity(loaded.len());
+    for (index, ((scene, est), point)) in loaded.iter().zip(&points).enumerate() {
         let options = JobOptions {
             owner: owner.clone(),
             priority: request.priority,
             reuse: request.reuse,
             sweep_id: Some(sweep.id.clone()),
-            sweep_index: Some(*index as i64),
+            sweep_index: Some(index as i64),
             sweep_point_json: Some(serde_json::to_string(point).map_err(ApiError::internal)?),
+            idempotency_key: None,
         };
-        create_job(&state, scene, est, options).await?;
+        jobs.push(new_job(&state, scene, est, &options)?);
     }
-    state.wake.notify_waiters();
+    create_jobs(&state, &caller, jobs, Some(&sweep), request.reuse).await?;
     let view = sweep_view(&state, &sweep).await?;
     let location = format!("{}/sweeps/{}", grainflow_api::API_PREFIX, sweep.id);
     Ok((StatusCode::CREATED, [(header::LOCATION, location)], Json(view)))

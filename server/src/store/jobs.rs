@@ -1,7 +1,25 @@
 //! Job rows with their admission fields (priority, solver version, particle counts, sweep
 //! membership), the reuse look-up, and owner-filtered listings, on both backends.
 
+use super::sweeps::SweepRow;
 use super::{JobRow, NewJob, Store};
+
+/// Commits when the body inserted, rolls back otherwise.
+async fn finish_tx<DB: sqlx::Database>(
+    tx: sqlx::Transaction<'_, DB>,
+    outcome: Result<Inserted, sqlx::Error>,
+) -> Result<Inserted, sqlx::Error> {
+    match outcome {
+        Ok(Inserted::Done) => {
+            tx.commit().await?;
+            Ok(Inserted::Done)
+        }
+        other => {
+            tx.rollback().await?;
+            other
+        }
+    }
+}
 
 /// Admission fields of a new job beyond [`NewJob`].
 #[derive(Debug, Clone, Default)]
@@ -13,9 +31,132 @@ pub struct JobExtras {
     pub sweep_id: Option<String>,
     pub sweep_index: Option<i64>,
     pub sweep_point_json: Option<String>,
+    /// The submission's `Idempotency-Key` (unique per owner).
+    pub idempotency_key: Option<String>,
+}
+
+/// The usage quotas an insert is checked against.
+#[derive(Debug, Clone, Copy)]
+pub struct QueueQuota {
+    pub max_queued: i64,
+    pub max_result_bytes: i64,
+}
+
+/// How [`Store::insert_admitted`] ended.
+#[derive(Debug)]
+pub enum Inserted {
+    Done,
+    /// A job of this owner already carries the first job's idempotency key.
+    Existing(Box<JobRow>),
+    OverQueued {
+        limit: i64,
+        current: i64,
+    },
+    OverResultBytes {
+        limit: i64,
+        current: i64,
+    },
+}
+
+const INSERT_SQL: &str = "INSERT INTO jobs (id, owner, scene_name, scene_sha256, scene_json, state, \
+     submitted_at_ms, attempts, max_attempts, priority, solver_version, particles, particle_steps, \
+     sweep_id, sweep_index, sweep_point_json, idempotency_key) \
+     VALUES ($1, $2, $3, $4, $5, 'queued', $6, 0, $7, $8, $9, $10, $11, $12, $13, $14, $15)";
+
+const EXISTING_SQL: &str = "SELECT * FROM jobs WHERE owner = $1 AND idempotency_key = $2";
+
+const SWEEP_SQL: &str = "INSERT INTO sweeps (id, owner, name, keys_json, created_at_ms) VALUES ($1, $2, $3, $4, $5)";
+
+/// The body of [`Store::insert_admitted`] on one transaction (either backend).
+macro_rules! insert_admitted_on {
+    ($tx:expr, $jobs:expr, $sweep:expr, $quota:expr) => {{
+        let tx = $tx;
+        let owner = $jobs.first().map(|(job, _): &(NewJob, JobExtras)| job.owner.clone()).unwrap_or_default();
+        let key = $jobs.first().and_then(|(_, extras): &(NewJob, JobExtras)| extras.idempotency_key.clone());
+        if let Some(key) = &key {
+            let existing =
+                sqlx::query_as::<_, JobRow>(EXISTING_SQL).bind(&owner).bind(key).fetch_optional(&mut **tx).await?;
+            if let Some(row) = existing {
+                return Ok(Inserted::Existing(Box::new(row)));
+            }
+        }
+        if let Some(quota) = $quota {
+            let (queued, bytes): (i64, i64) =
+                sqlx::query_as(super::quotas::USAGE_SQL_QUEUED_BYTES).bind(&owner).fetch_one(&mut **tx).await?;
+            if queued + $jobs.len() as i64 > quota.max_queued {
+                return Ok(Inserted::OverQueued { limit: quota.max_queued, current: queued });
+            }
+            if bytes >= quota.max_result_bytes {
+                return Ok(Inserted::OverResultBytes { limit: quota.max_result_bytes, current: bytes });
+            }
+        }
+        if let Some(sweep) = $sweep {
+            sqlx::query(SWEEP_SQL)
+                .bind(&sweep.id)
+                .bind(&sweep.owner)
+                .bind(&sweep.name)
+                .bind(&sweep.keys_json)
+                .bind(sweep.created_at_ms)
+                .execute(&mut **tx)
+                .await?;
+        }
+        for (job, extras) in $jobs {
+            sqlx::query(INSERT_SQL)
+                .bind(&job.id)
+                .bind(&job.owner)
+                .bind(&job.scene_name)
+                .bind(&job.scene_sha256)
+                .bind(&job.scene_json)
+                .bind(job.submitted_at_ms)
+                .bind(job.max_attempts)
+                .bind(extras.priority)
+                .bind(&extras.solver_version)
+                .bind(extras.particles)
+                .bind(extras.particle_steps)
+                .bind(&extras.sweep_id)
+                .bind(extras.sweep_index)
+                .bind(&extras.sweep_point_json)
+                .bind(&extras.idempotency_key)
+                .execute(&mut **tx)
+                .await?;
+        }
+        Ok(Inserted::Done)
+    }};
 }
 
 impl Store {
+    /// Inserts queued jobs of one owner (and their sweep) in one transaction that holds
+    /// the owner's lock while it checks the idempotency key of the first job and the
+    /// usage quota: on PostgreSQL a transaction-scoped advisory lock on the owner, on
+    /// SQLite `BEGIN IMMEDIATE` (one writer at a time). Concurrent submissions of one
+    /// owner therefore see each other's inserts, and a burst never exceeds the quota.
+    pub async fn insert_admitted(
+        &self,
+        jobs: &[(NewJob, JobExtras)],
+        sweep: Option<&SweepRow>,
+        quota: Option<QueueQuota>,
+    ) -> Result<Inserted, sqlx::Error> {
+        let owner = jobs.first().map(|(job, _)| job.owner.as_str()).unwrap_or_default();
+        match self {
+            Store::Sqlite(pool) => {
+                let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
+                let outcome: Result<Inserted, sqlx::Error> =
+                    async { insert_admitted_on!(&mut tx, jobs, sweep, quota) }.await;
+                finish_tx(tx, outcome).await
+            }
+            Store::Postgres(pool) => {
+                let mut tx = pool.begin().await?;
+                sqlx::query("SELECT pg_advisory_xact_lock(hashtext('grainflow-owner:' || $1))")
+                    .bind(owner)
+                    .execute(&mut *tx)
+                    .await?;
+                let outcome: Result<Inserted, sqlx::Error> =
+                    async { insert_admitted_on!(&mut tx, jobs, sweep, quota) }.await;
+                finish_tx(tx, outcome).await
+            }
+        }
+    }
+
     /// Inserts a queued job with its admission fields.
     pub async fn insert_with(&self, job: &NewJob, extras: &JobExtras) -> Result<(), sqlx::Error> {
         const SQL: &str = "INSERT INTO jobs (id, owner, scene_name, scene_sha256, scene_json, state, \

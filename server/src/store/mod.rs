@@ -95,6 +95,95 @@ pub struct Outcome {
     pub progress: JobProgress,
 }
 
+/// An attempt's directory to rename into the job's result directory (an existing one is
+/// first renamed to `replaced`).
+#[derive(Debug, Clone)]
+pub struct Publish {
+    pub from: std::path::PathBuf,
+    pub to: std::path::PathBuf,
+    pub replaced: std::path::PathBuf,
+}
+
+impl Publish {
+    fn rename(&self) -> std::io::Result<()> {
+        if self.to.exists() {
+            std::fs::rename(&self.to, &self.replaced)?;
+        }
+        std::fs::rename(&self.from, &self.to)
+    }
+}
+
+/// Whether the attempt holding `$2` still holds job `$1`'s lease.
+const HOLDS_SQL: &str = "SELECT id FROM jobs WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling')";
+
+/// [`HOLDS_SQL`] locking the row (PostgreSQL).
+const HOLDS_FOR_UPDATE_SQL: &str =
+    "SELECT id FROM jobs WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling') FOR UPDATE";
+
+const FINISH_SQL: &str = "UPDATE jobs SET state = $3, finished_at_ms = $4, error = $5, \
+     diagnosis_json = $6, result_bytes = $7, progress_time_s = $8, progress_step = $9, \
+     progress_fraction = $10, lease_token = NULL, lease_expires_ms = NULL \
+     WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling')";
+
+// The job's outcome and its attempt's outcome are one transaction, so a process killed
+// between the two writes cannot leave a succeeded job whose attempt looks lost.
+const FINISH_ATTEMPT_SQL: &str = "UPDATE job_attempts SET ended_at_ms = $3, outcome = $4 \
+     WHERE job_id = $1 AND lease_token = $2 AND ended_at_ms IS NULL";
+
+/// The body of [`Store::finish_with`] on one transaction: `Ok(true)` when written.
+macro_rules! finish_on {
+    ($conn:expr, $holds:expr, $id:expr, $token:expr, $now:expr, $outcome:expr, $publish:expr) => {{
+        let conn = $conn;
+        let holds: Option<String> =
+            sqlx::query_scalar($holds).bind($id).bind($token).fetch_optional(&mut *conn).await?;
+        if holds.is_none() {
+            Ok::<bool, sqlx::Error>(false)
+        } else {
+            if let Some(publish) = $publish {
+                publish.rename().map_err(sqlx::Error::Io)?;
+            }
+            let outcome: &Outcome = $outcome;
+            sqlx::query(FINISH_SQL)
+                .bind($id)
+                .bind($token)
+                .bind(outcome.state.as_str())
+                .bind($now)
+                .bind(&outcome.error)
+                .bind(&outcome.diagnosis_json)
+                .bind(outcome.result_bytes)
+                .bind(outcome.progress.time_s)
+                .bind(outcome.progress.step as i64)
+                .bind(outcome.progress.fraction)
+                .execute(&mut *conn)
+                .await?;
+            sqlx::query(FINISH_ATTEMPT_SQL)
+                .bind($id)
+                .bind($token)
+                .bind($now)
+                .bind(outcome.state.as_str())
+                .execute(&mut *conn)
+                .await?;
+            Ok(true)
+        }
+    }};
+}
+
+async fn finish_commit<DB: sqlx::Database>(
+    tx: sqlx::Transaction<'_, DB>,
+    done: Result<bool, sqlx::Error>,
+) -> Result<bool, sqlx::Error> {
+    match done {
+        Ok(true) => {
+            tx.commit().await?;
+            Ok(true)
+        }
+        other => {
+            tx.rollback().await?;
+            other
+        }
+    }
+}
+
 /// What the sweeper changed.
 #[derive(Debug, Clone, Default)]
 pub struct Swept {
@@ -251,44 +340,35 @@ impl Store {
         now_ms: i64,
         outcome: &Outcome,
     ) -> Result<bool, sqlx::Error> {
-        const SQL: &str = "UPDATE jobs SET state = $3, finished_at_ms = $4, error = $5, \
-             diagnosis_json = $6, result_bytes = $7, progress_time_s = $8, progress_step = $9, \
-             progress_fraction = $10, lease_token = NULL, lease_expires_ms = NULL \
-             WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling')";
-        // The job's outcome and its attempt's outcome are one transaction, so a process
-        // killed between the two writes cannot leave a succeeded job whose attempt looks lost.
-        const ATTEMPT_SQL: &str = "UPDATE job_attempts SET ended_at_ms = $3, outcome = $4 \
-             WHERE job_id = $1 AND lease_token = $2 AND ended_at_ms IS NULL";
-        on_pool!(self, pool => async {
-            let mut tx = pool.begin().await?;
-            let done = sqlx::query(SQL)
-                .bind(id)
-                .bind(lease_token)
-                .bind(outcome.state.as_str())
-                .bind(now_ms)
-                .bind(&outcome.error)
-                .bind(&outcome.diagnosis_json)
-                .bind(outcome.result_bytes)
-                .bind(outcome.progress.time_s)
-                .bind(outcome.progress.step as i64)
-                .bind(outcome.progress.fraction)
-                .execute(&mut *tx)
-                .await?
-                .rows_affected()
-                == 1;
-            if done {
-                sqlx::query(ATTEMPT_SQL)
-                    .bind(id)
-                    .bind(lease_token)
-                    .bind(now_ms)
-                    .bind(outcome.state.as_str())
-                    .execute(&mut *tx)
-                    .await?;
+        self.finish_with(id, lease_token, now_ms, outcome, None).await
+    }
+
+    /// Writes the outcome of an attempt and, with `publish`, renames its directory into
+    /// place, all while the job's row is held with the attempt's lease checked: on
+    /// PostgreSQL the row is locked (`FOR UPDATE`), on SQLite the transaction is the only
+    /// writer (`BEGIN IMMEDIATE`). The sweeper and other attempts wait for it, so a stale
+    /// attempt (lease lost) renames nothing and writes nothing. Refused (false) unless
+    /// the attempt still holds the lease.
+    pub async fn finish_with(
+        &self,
+        id: &str,
+        lease_token: &str,
+        now_ms: i64,
+        outcome: &Outcome,
+        publish: Option<&Publish>,
+    ) -> Result<bool, sqlx::Error> {
+        match self {
+            Store::Sqlite(pool) => {
+                let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
+                let done = finish_on!(&mut *tx, HOLDS_SQL, id, lease_token, now_ms, outcome, publish);
+                finish_commit(tx, done).await
             }
-            tx.commit().await?;
-            Ok(done)
+            Store::Postgres(pool) => {
+                let mut tx = pool.begin().await?;
+                let done = finish_on!(&mut *tx, HOLDS_FOR_UPDATE_SQL, id, lease_token, now_ms, outcome, publish);
+                finish_commit(tx, done).await
+            }
         }
-        .await)
     }
 
     /// Puts a running job back in the queue (graceful shutdown), not counting the attempt.

@@ -1,5 +1,6 @@
 //! PostgreSQL backend: a pool, and the claim as one `UPDATE … RETURNING` over a
-//! `FOR UPDATE SKIP LOCKED` sub-select so concurrent workers never take the same job.
+//! `FOR UPDATE SKIP LOCKED` sub-select so concurrent workers never take the same job,
+//! serialised by an advisory lock so that running-jobs quotas hold under concurrency.
 
 use super::JobRow;
 use sqlx::PgPool;
@@ -20,12 +21,18 @@ pub(super) async fn claim(
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
     let sql = super::quotas::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
-    sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
+    // Claims take turns: the running counts the statement reads must include every
+    // claim committed before it, or two workers could both take an owner's last slot.
+    let mut tx = pool.begin().await?;
+    sqlx::query("SELECT pg_advisory_xact_lock(hashtext('grainflow-claim'))").execute(&mut *tx).await?;
+    let claimed = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
         .bind(lease_token)
         .bind(lease_expires_ms)
         .bind(worker)
         .bind(now_ms)
         .bind(default_max_running)
-        .fetch_optional(pool)
-        .await
+        .fetch_optional(&mut *tx)
+        .await?;
+    tx.commit().await?;
+    Ok(claimed)
 }

@@ -36,6 +36,13 @@ pub struct Usage {
     pub result_bytes: i64,
 }
 
+/// Queued jobs and stored result bytes of owner `$1` (reused results share their source's
+/// files and count nothing), for the check inside an insert's transaction.
+pub const USAGE_SQL_QUEUED_BYTES: &str = "SELECT \
+     COALESCE(SUM(CASE WHEN state = 'queued' THEN 1 ELSE 0 END), 0), \
+     CAST(COALESCE(SUM(CASE WHEN reused_from IS NULL THEN COALESCE(result_bytes, 0) ELSE 0 END), 0) AS BIGINT) \
+     FROM jobs WHERE owner = $1";
+
 impl Store {
     /// Sets every quota override of a user at once (`None` = back to the default).
     pub async fn set_quota(&self, name: &str, q: &UserRow) -> Result<bool, sqlx::Error> {

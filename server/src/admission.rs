@@ -82,7 +82,7 @@ pub fn check_job(limits: &SceneLimits, estimate: &Estimate) -> Result<(), ApiErr
         return Err(quota_error(
             StatusCode::FORBIDDEN,
             "max_particles",
-            "particles per job (material, walls and ghosts)",
+            "particles per job",
             limit,
             0,
             particles as i64,

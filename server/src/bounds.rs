@@ -29,6 +29,8 @@ pub const MAX_HEADER_VALUE_BYTES: usize = 8 * 1024;
 /// Blocks, walls plus polyline segments, and probes of one scene.
 pub const MAX_BLOCKS: usize = 64;
 pub const MAX_WALL_SHAPES: usize = 512;
+/// Polygon vertices of all blocks (each lattice point of a block is tested against each).
+pub const MAX_POLYGON_POINTS: usize = 512;
 pub const MAX_PROBES: usize = 64;
 
 fn too_large(status: StatusCode, code: &str, message: String) -> ApiError {
@@ -254,8 +256,10 @@ pub struct SceneLimits {
 pub fn check_scene_size(scene: &Scene, limits: &SceneLimits) -> Result<(), ApiError> {
     let shapes: usize =
         scene.walls.iter().map(|w| w.rect.is_some() as usize + w.polyline.as_ref().map_or(0, Vec::len)).sum();
+    let polygon_points: usize = scene.blocks.iter().map(|b| b.polygon.as_ref().map_or(0, Vec::len)).sum();
     let items = [
         ("blocks", scene.blocks.len(), MAX_BLOCKS),
+        ("block polygon points", polygon_points, MAX_POLYGON_POINTS),
         ("wall boxes and polyline points", shapes, MAX_WALL_SHAPES),
         ("probes", scene.probes.len(), MAX_PROBES),
     ];
@@ -301,7 +305,7 @@ pub fn check_scene_size(scene: &Scene, limits: &SceneLimits) -> Result<(), ApiEr
         return Err(crate::admission::quota_error(
             StatusCode::FORBIDDEN,
             "max_particles",
-            "particles per job (material, walls and ghosts, bounded from the geometry)",
+            "particles per job",
             quota,
             0,
             particles.min(i64::MAX as f64) as i64,

@@ -172,6 +172,24 @@ pub fn attempts_of(state: &AppState, id: &str) -> PathBuf {
     state.config.data_dir.join("attempts").join(id)
 }
 
+/// Removes a lost attempt's files: all of them, or all but `log.txt`.
+fn discard_attempt(dir: &Path, everything: bool) -> std::io::Result<()> {
+    if everything {
+        return std::fs::remove_dir_all(dir);
+    }
+    for entry in std::fs::read_dir(dir)?.flatten() {
+        if entry.file_name() == "log.txt" {
+            continue;
+        }
+        if entry.file_type()?.is_dir() {
+            std::fs::remove_dir_all(entry.path())?;
+        } else {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
+    Ok(())
+}
+
 /// The log of every attempt of a job (oldest first), then `own`: what the published
 /// `log.txt` holds.
 fn merged_log(attempts: &Path, own: &Path) -> std::io::Result<()> {
@@ -271,6 +289,11 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     if lease_lost.load(Ordering::SeqCst) {
         let _ = state.store.attempt_ended(&id, &token, "lost", now_ms()).await;
         append_log(&out_dir, "lease lost; this attempt's outcome is discarded");
+        // Its files are nobody's result: keep only its log for the attempt that publishes,
+        // or nothing once the job has been published.
+        let published = job_dir(state, &id).is_dir();
+        let own = out_dir.clone();
+        let _ = tokio::task::spawn_blocking(move || discard_attempt(&own, published)).await;
         tracing::warn!(job = %id, "lease lost during run; outcome discarded");
         return;
     }

@@ -54,7 +54,7 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
     };
     let steps = (scene.time.end_s / dt).ceil() as u64;
     let material = sim.state.material_count;
-    let particle_steps = steps * material as u64;
+    let particle_steps = steps.saturating_mul(material as u64);
     Estimate {
         material_particles: material,
         total_particles: sim.state.len(),

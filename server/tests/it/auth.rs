@@ -135,3 +135,55 @@ async fn worker_role_on_sqlite_is_an_error() {
     let error = grainflow_server::start(config, listener).await.err().expect("refused");
     assert!(error.to_string().contains("PostgreSQL"), "{error}");
 }
+
+/// `admin user add` on a data directory that does not exist yet creates it (as the server
+/// does), and the server it then serves needs that admin's token.
+#[tokio::test]
+async fn admin_user_add_creates_the_data_directory() {
+    let parent = crate::common::TempDir::new();
+    let data = parent.path().join("new").join("data");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_grainflow-server"))
+        .arg("--data-dir")
+        .arg(&data)
+        .env_remove("DATABASE_URL")
+        .env_remove("GRAINFLOW_DATA_DIR")
+        .args(["admin", "user", "add", "root", "--admin"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let token = String::from_utf8_lossy(&output.stdout).trim().to_string();
+    assert!(token.starts_with("gf_"), "{token}");
+    assert!(data.join("grainflow.db").is_file());
+    let url = format!("sqlite://{}", data.join("grainflow.db").display());
+    let store = Store::connect(&url).await.unwrap();
+    let user = store.user("root").await.unwrap().unwrap();
+    assert!(user.is_admin);
+    store.close().await;
+}
+
+/// On an open local server nobody anonymous makes users or tokens, and after the attempt
+/// local clients still need none.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn anonymous_callers_cannot_make_admins() {
+    let db = TestDb::new(Backend::Sqlite).await.unwrap();
+    let mut config = db.config();
+    config.workers = 0;
+    let server = TestServer::start(config).await;
+    let response = server
+        .client
+        .post(server.url("/admin/users"))
+        .json(&serde_json::json!({"name": "m", "admin": true}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 403);
+    assert!(response.text().await.unwrap().contains("grainflow-server admin user add"));
+    let response = server.client.post(server.url("/admin/users/m/tokens")).send().await.unwrap();
+    assert_eq!(response.status(), 403);
+    let store = Store::connect(&db.url).await.unwrap();
+    assert_eq!(store.user_count().await.unwrap(), 0);
+    store.close().await;
+    assert_eq!(server.client.get(server.url("/jobs")).send().await.unwrap().status(), 200);
+    server.stop().await;
+}

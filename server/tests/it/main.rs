@@ -3,11 +3,16 @@
 //! database created and dropped by the test).
 
 mod as_user;
+mod attempt_dirs;
 mod auth;
 mod common;
 mod concurrency;
+mod downloads;
+mod hostile;
 mod lifecycle;
+mod process;
 mod quotas;
+mod races;
 mod recovery;
 mod results;
 mod reuse;

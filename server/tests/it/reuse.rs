@@ -1,4 +1,5 @@
-//! Reuse of an identical earlier result: hit and miss.
+//! Reuse of an identical earlier result: hit and miss, and no reuse of a result whose
+//! manifest is gone.
 
 use crate::as_user::*;
 use crate::common::{Backend, TestDb, TestServer, overrides};
@@ -45,6 +46,17 @@ async fn reuse_hit_and_miss(backend: Backend) {
     assert_eq!(again.reused_from, None);
     assert_ne!(again.state, JobState::Succeeded);
     wait_done(&server, &alice, &again.id).await;
+
+    // A result whose manifest was deleted is not reused: the job runs instead.
+    for id in [&first.id, &plain.id] {
+        std::fs::remove_file(db.data.path().join("jobs").join(id).join("manifest.json")).unwrap();
+    }
+    let missing: JobView = submit_as(&server, &alice, "?reuse=true", &overrides(0.02)).await.json().await.unwrap();
+    assert_eq!(missing.reused_from, None, "{missing:?}");
+    assert_ne!(missing.state, JobState::Succeeded);
+    let ran = wait_done(&server, &alice, &missing.id).await;
+    assert_eq!(ran.state, JobState::Succeeded);
+    assert!(db.data.path().join("jobs").join(&missing.id).join("manifest.json").is_file());
 
     // Stored result bytes: over the limit, the next submission is refused.
     let store = Store::connect(&db.url).await.unwrap();

@@ -149,11 +149,22 @@ fn add_users_quotas_sweeps(doc: &mut Value) {
             "description": "Return an identical earlier succeeded result at once (also header X-Grainflow-Reuse: true)"}));
         params.push(json!({"name": "priority", "in": "query", "schema": {"type": "integer"},
             "description": "Priority within the owner's queue, higher first (also header X-Grainflow-Priority)"}));
+        params.push(json!({"name": "Idempotency-Key", "in": "header", "schema": {"type": "string", "maxLength": 200},
+            "description": "Names this submission: a retry with the same key by the same owner answers 200 with the first job"}));
         let responses = post["responses"].as_object_mut().expect("responses");
         for (code, body) in auth.as_object().expect("object") {
             responses.insert(code.clone(), body.clone());
         }
         responses.insert("413".into(), error_response("Body too large or too many particles (scene_too_large)"));
+        responses.insert(
+            "200".into(),
+            json!({"description": "The job an earlier submission with this Idempotency-Key made"}),
+        );
+        responses.insert("409".into(), error_response("The Idempotency-Key names a job of another scene"));
+        responses.insert(
+            "503".into(),
+            error_response("Validation took longer than the server's limit (validation_timeout)"),
+        );
     }
     paths.insert("/sweeps".into(), json!({
         "post": {"summary": "Create a sweep: one job per point of a grid or list over key paths",

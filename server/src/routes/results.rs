@@ -1,10 +1,11 @@
 //! Stored results of a job: the listing with its manifest, one file (never outside the
-//! job's directory), and all files as one streamed tar archive.
+//! job's directory; a running job's `log.txt` is its current attempt's), and all files as
+//! one streamed tar archive, streamed in chunks.
 
 use crate::auth::Caller;
 use crate::error::ApiError;
 use crate::state::AppState;
-use crate::worker::job_dir;
+use crate::worker::{attempt_dir, job_dir};
 use axum::body::{Body, Bytes};
 use axum::extract::{Extension, Path, State};
 use axum::http::header;
@@ -118,7 +119,18 @@ async fn file(
     Extension(caller): Extension<Caller>,
     Path((id, path)): Path<(String, String)>,
 ) -> Result<Response, ApiError> {
-    let (dir, _) = existing_dir(&state, &caller, &id).await?;
+    let row = state.store.get(&id).await?.ok_or_else(|| ApiError::not_found("job"))?;
+    caller.check(&row)?;
+    // While a job runs, its log is the log of the attempt holding the lease (nothing of
+    // an attempt is published before it finishes).
+    let live = match (&row.lease_token, path.as_str()) {
+        (Some(token), "log.txt") if !row.job_state().is_terminal() => Some(attempt_dir(&state, &id, token)),
+        _ => None,
+    };
+    let dir = match live {
+        Some(dir) if dir.is_dir() => dir,
+        _ => existing_dir(&state, &caller, &id).await?.0,
+    };
     let full = resolve_inside(&dir, &path)?;
     let file = tokio::fs::File::open(&full).await?;
     let length = file.metadata().await?.len();

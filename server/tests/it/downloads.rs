@@ -30,9 +30,15 @@ async fn concurrent_downloads_keep_memory_bounded() {
         assert!(start.elapsed() < Duration::from_secs(60), "{now:?}");
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    // A large result file (sparse: no disk needed, every byte still read and sent).
+    // A large result file, written out (a sparse one would travel as holes in the tar).
     let big = data.path().join("jobs").join(&job.id).join("big.bin");
-    std::fs::File::create(&big).unwrap().set_len(FILE_BYTES).unwrap();
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&big).unwrap());
+    let block: Vec<u8> = (0..1 << 20).map(|i| (i % 251) as u8).collect();
+    for _ in 0..FILE_BYTES >> 20 {
+        std::io::Write::write_all(&mut file, &block).unwrap();
+    }
+    std::io::Write::flush(&mut file).unwrap();
+    drop(file);
     let before = server.rss_bytes();
 
     let mut paths: Vec<String> = (0..3).map(|_| format!("/jobs/{}/results/files/big.bin", job.id)).collect();

@@ -16,7 +16,9 @@ async fn quotas_and_rate_limit(backend: Backend) {
     config.workers = 0;
     config.submit_burst = 6;
     config.submit_rate_per_s = 0.001;
-    config.max_particles = 200;
+    // Between the test scene's particles, walls and ghosts included, at l = 5 mm (~1100)
+    // and at l = 2 mm (~7000).
+    config.max_particles = 3000;
     let server = TestServer::start(config).await;
     let alice = user(&db, "alice", false).await;
     let carol = user(&db, "carol", false).await;
@@ -63,7 +65,7 @@ async fn quotas_and_rate_limit(backend: Backend) {
     let list: JobList = get_as(&server, &alice, "/jobs").await.json().await.unwrap();
     assert_eq!(list.total, 2, "nothing queued by refused submissions");
 
-    // The hard particle limit (413): the scene at a finer resolution (~1000 particles).
+    // The hard particle limit (413): the scene at a finer resolution.
     let too_big =
         submit_as(&server, &carol, "", &["time.end_s=0.02".to_string(), "numerics.particle_spacing_m=0.002".into()])
             .await;

@@ -16,6 +16,12 @@ fn fast() -> Duration {
     if cfg!(debug_assertions) { Duration::from_millis(400) } else { Duration::from_millis(100) }
 }
 
+/// A client with a fresh connection per request: a server closes the connection of a
+/// request it refuses before reading its body, and a pooled client would trip over that.
+fn client() -> Client {
+    Client::builder().pool_max_idle_per_host(0).build().unwrap()
+}
+
 /// One hostile request and what must come back.
 struct Probe {
     name: &'static str,
@@ -92,8 +98,8 @@ async fn run(client: &Client, server: &mut ServerProcess, token: Option<&str>, p
         assert!(elapsed < fast(), "{}: took {elapsed:?}", p.name);
     }
     assert!(server.alive(), "{}: the server died", p.name);
-    let health = client.get(server.url("/health")).send().await.unwrap();
-    assert_eq!(health.status(), 200, "{}: /health after it", p.name);
+    let health = client.get(server.url("/health")).send().await;
+    assert_eq!(health.map(|h| h.status()).ok(), Some(StatusCode::OK), "{}: /health after it", p.name);
 }
 
 fn sweep_body(scene: String, overrides: Vec<String>, grid: Vec<(&str, Vec<serde_json::Value>)>) -> String {
@@ -139,7 +145,7 @@ async fn total_jobs(client: &Client, server: &ServerProcess, token: Option<&str>
 async fn hostile_requests_on_an_open_server() {
     let data = TempDir::new();
     let mut server = ServerProcess::start(data.path(), None, &[("GRAINFLOW_WORKERS", "0")]);
-    let client = Client::new();
+    let client = client();
     let deep_key = format!("{}=1", "a.".repeat(20_000).trim_end_matches('.'));
     let long_key = format!("{}=1", "a.".repeat(2_000).trim_end_matches('.'));
     let scene = scene_text();
@@ -295,7 +301,7 @@ async fn hostile_requests_on_a_server_with_users() {
     let alice = grainflow_server::admin::add_user(&store, "alice", false).await.unwrap();
     store.close().await;
     let mut server = ServerProcess::start(data.path(), None, &[("GRAINFLOW_WORKERS", "0")]);
-    let client = Client::new();
+    let client = client();
     let scene = scene_text();
     let fine = vec!["numerics.particle_spacing_m=5e-5".to_string()];
     let probes = vec![
@@ -334,7 +340,7 @@ async fn hostile_requests_on_a_server_with_users() {
 async fn sweeps_leave_the_server_responsive() {
     let data = TempDir::new();
     let server = ServerProcess::start(data.path(), None, &[("GRAINFLOW_WORKERS", "0")]);
-    let client = Client::new();
+    let client = client();
     let values: Vec<serde_json::Value> = (0..300).map(|i| (0.01 + i as f64 * 1e-4).into()).collect();
     let body = sweep_body(scene_text(), vec!["numerics.particle_spacing_m=0.005".into()], vec![("time.end_s", values)]);
     let sweeps: Vec<_> = (0..2)
@@ -369,7 +375,7 @@ async fn validation_has_a_time_limit() {
         None,
         &[("GRAINFLOW_WORKERS", "0"), ("GRAINFLOW_VALIDATION_TIMEOUT_MS", "150")],
     );
-    let client = Client::new();
+    let client = client();
     let values: Vec<serde_json::Value> = (0..1000).map(|i| (0.01 + i as f64 * 1e-5).into()).collect();
     let body = sweep_body(scene_text(), vec!["numerics.particle_spacing_m=0.001".into()], vec![("time.end_s", values)]);
     let start = Instant::now();
@@ -381,4 +387,40 @@ async fn validation_has_a_time_limit() {
     assert_eq!(error.error.code, "validation_timeout");
     assert!(elapsed < Duration::from_millis(150) + fast(), "answered after {elapsed:?}");
     assert_eq!(total_jobs(&client, &server, None).await, 0);
+}
+
+/// A client that goes away stops its validation: with one validation at a time, a
+/// submission after an abandoned 1000-point sweep is served, not left waiting for it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_abandoned_sweep_stops_validating() {
+    let data = TempDir::new();
+    let server = ServerProcess::start(
+        data.path(),
+        None,
+        &[
+            ("GRAINFLOW_WORKERS", "0"),
+            ("GRAINFLOW_MAX_CONCURRENT_VALIDATIONS", "1"),
+            ("GRAINFLOW_VALIDATION_TIMEOUT_MS", "20000"),
+        ],
+    );
+    let client = client();
+    let values: Vec<serde_json::Value> = (0..1000).map(|i| (0.01 + i as f64 * 1e-5).into()).collect();
+    let body = sweep_body(scene_text(), vec!["numerics.particle_spacing_m=0.001".into()], vec![("time.end_s", values)]);
+    let request = client.post(server.url("/sweeps")).header("content-type", "application/json").body(body);
+    let sweep = tokio::spawn(async move { request.send().await });
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    assert!(!sweep.is_finished(), "the sweep validated too fast to be abandoned");
+    sweep.abort();
+    let _ = sweep.await;
+
+    let mut request = client.post(server.url("/jobs")).header("content-type", "application/toml").body(scene_text());
+    for o in crate::common::overrides(0.02) {
+        request = request.header("x-grainflow-override", o);
+    }
+    let start = Instant::now();
+    let response = request.send().await.unwrap();
+    let waited = start.elapsed();
+    assert_eq!(response.status(), 201, "{}", response.text().await.unwrap());
+    assert!(waited < Duration::from_secs(10), "the next submission waited {waited:?} for the abandoned sweep");
+    assert_eq!(total_jobs(&client, &server, None).await, 1, "the abandoned sweep queued nothing");
 }

@@ -373,8 +373,9 @@ pub fn lattice_bounds(scene: &Scene) -> LatticeBounds {
         let in_box = points_in(clip(0, lo[0], hi[0]), l) * points_in(clip(1, lo[1], hi[1]), l);
         let bound = match (&b.rect, &b.polygon) {
             (None, Some(poly)) if poly.len() >= 3 => {
-                // Each point's l × l cell lies in the polygon grown by l/√2: the fan's
-                // area covers the polygon's, the perimeter term the growth.
+                // Each point's l × l cell lies in the polygon grown by r = l/√2, whose area
+                // is at most A + 2rP + nπr² (A: the fan's area, which covers the
+                // polygon's; P: perimeter; n: vertices).
                 let (mut area, mut perimeter) = (0.0, 0.0);
                 for k in 0..poly.len() {
                     let (a, c) = (poly[k], poly[(k + 1) % poly.len()]);
@@ -383,16 +384,18 @@ pub fn lattice_bounds(scene: &Scene) -> LatticeBounds {
                     let r = [c[0] - p0[0], c[1] - p0[1]];
                     area += (q[0] * r[1] - q[1] * r[0]).abs() / 2.0;
                 }
-                in_box.min(area / (l * l) + 2.0 * perimeter / l + poly.len() as f64 + 4.0)
+                in_box.min(area / (l * l) + 1.5 * perimeter / l + 1.6 * poly.len() as f64 + 1.0)
             }
             _ => in_box,
         };
         material += bound;
     }
-    // The same reach as `discretise`, with the support ratio clamped to its valid range.
+    // The same reach as `discretise`, with the support ratio clamped to its valid range: a
+    // kept solid cell k cells inside a box is at least k from the nearest outside cell,
+    // so a box keeps at most floor(reach) layers along its sides.
     let support =
         if scene.numerics.support_ratio.is_finite() { scene.numerics.support_ratio.clamp(2.0, 6.0) } else { 6.0 };
-    let window = (support + 1.0 + 1e-9).ceil() + 1.0;
+    let window = (support + 1.0 + 1e-9).floor();
     let mut scene = scene.clone();
     scene.numerics.support_ratio = support;
     let solid = Solid::new(&scene);
@@ -404,8 +407,10 @@ pub fn lattice_bounds(scene: &Scene) -> LatticeBounds {
                 (nx * ny).min(2.0 * (nx + ny) * window)
             }
             ShapeKind::Band { length, thickness, .. } => {
+                // A rectangle, convex: its points' cells lie in it grown by l/√2, of area
+                // at most A + P l/√2 + π l²/2.
                 let (long, wide) = (length + 2.0 * thickness, *thickness);
-                long * wide / (l * l) + 4.0 * (long + wide) / l + 4.0
+                long * wide / (l * l) + 1.5 * (long + wide) / l + 2.0
             }
         };
     }
@@ -428,7 +433,7 @@ mod tests {
     #[test]
     fn lattice_bounds_cover_the_shipped_cases() {
         let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases");
-        let mut checked = 0;
+        let (mut checked, mut loosest) = (0, 1.0f64);
         for sub in ["", "hard/"] {
             for entry in std::fs::read_dir(format!("{dir}/{sub}")).unwrap().flatten() {
                 let path = entry.path();
@@ -446,11 +451,13 @@ mod tests {
                     assert!(bounds.material >= material, "{name}: {bounds:?} vs {material} material");
                     assert!(bounds.solid >= solid, "{name}: {bounds:?} vs {solid} solid");
                     assert!(bounds.particles() <= 2.0 * (material + solid) + 1000.0, "{name}: {bounds:?} loose");
+                    loosest = loosest.max(bounds.particles() / (material + solid));
                     checked += 1;
                 }
             }
         }
         assert!(checked >= 10, "{checked} scenes checked");
+        eprintln!("{checked} scenes: the bound is at most {loosest:.2} × the exact count");
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Pressure from the Tait equation of state p = ρc0²/γ ((n*/n0)^γ − 1), clipped at 0
-//! (NOTES.md erratum of Eq. 12); free-surface detection n* < β n0 → p = 0 (Eq. 14); and
+//! (docs/method.md §6, erratum of Eq. 12); free-surface detection n* < β n0 → p = 0 (Eq. 14); and
 //! the optional pressure-smoothing noise control.
 
 use super::StageContext;
@@ -36,6 +36,13 @@ pub fn free_surface(number_density: &[f64], n0: f64, beta: f64, flags: &mut [boo
                 }
             }
         });
+}
+
+/// Marks material particles whose kernel sum is under β n0 (pressure left as it is).
+pub fn detect_free_surface(kernel_sum: &[f64], n0: f64, beta: f64, flags: &mut [bool]) {
+    for (f, n) in flags.iter_mut().zip(kernel_sum) {
+        *f = *n < beta * n0;
+    }
 }
 
 /// p ← (1 − α) p + α Σ_j p_j w_ij / Σ_j w_ij over material particles not on the free

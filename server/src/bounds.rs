@@ -21,7 +21,7 @@ pub const MAX_KEY_SEGMENT_BYTES: usize = 64;
 /// needs 3).
 pub const MAX_NESTING: usize = 16;
 /// Segments of a dotted key or table header in TOML text.
-pub const MAX_TOML_KEY_SEGMENTS: usize = 8;
+pub const MAX_TOML_KEY_SEGMENTS: usize = 16;
 /// Bytes of the request URI (path and query).
 pub const MAX_URI_BYTES: usize = 8 * 1024;
 /// Bytes of one header value.

@@ -73,8 +73,9 @@ impl Probe {
     }
 }
 
-/// Sends `p` (with `token`), checks status, JSON body, time, and that the server lives.
-async fn run(client: &Client, server: &mut ServerProcess, token: Option<&str>, p: Probe) {
+/// Sends `p` (with `token`), checks status, JSON body, time, and that the server lives;
+/// returns how long the answer took.
+async fn run(client: &Client, server: &mut ServerProcess, token: Option<&str>, p: Probe) -> Duration {
     let mut request = client.request(p.method.clone(), server.url(&p.path)).body(p.body.clone());
     for (name, value) in &p.headers {
         request = request.header(*name, value);
@@ -100,6 +101,7 @@ async fn run(client: &Client, server: &mut ServerProcess, token: Option<&str>, p
     assert!(server.alive(), "{}: the server died", p.name);
     let health = client.get(server.url("/health")).send().await;
     assert_eq!(health.map(|h| h.status()).ok(), Some(StatusCode::OK), "{}: /health after it", p.name);
+    elapsed
 }
 
 fn sweep_body(scene: String, overrides: Vec<String>, grid: Vec<(&str, Vec<serde_json::Value>)>) -> String {
@@ -285,9 +287,15 @@ async fn hostile_requests_on_an_open_server() {
     probes.push(probe("sweep body not JSON", Method::POST, "/sweeps", 400).json("{".into()));
     probes.push(probe("user body not JSON", Method::POST, "/admin/users", 403).json("[".into()));
 
+    let (count, mut slowest) = (probes.len(), (Duration::ZERO, ""));
     for p in probes {
-        run(&client, &mut server, None, p).await;
+        let (name, quick) = (p.name, p.quick);
+        let took = run(&client, &mut server, None, p).await;
+        if quick && took > slowest.0 {
+            slowest = (took, name);
+        }
     }
+    eprintln!("{count} probes; the slowest quick refusal took {:?} ({})", slowest.0, slowest.1);
     assert_eq!(total_jobs(&client, &server, None).await, 0, "nothing was queued");
     // The anonymous admin request changed nothing: local clients still need no token.
     assert_eq!(client.get(server.url("/jobs")).send().await.unwrap().status(), 200);
@@ -362,6 +370,7 @@ async fn sweeps_leave_the_server_responsive() {
     for sweep in sweeps {
         assert_eq!(sweep.await.unwrap(), StatusCode::CREATED);
     }
+    eprintln!("two 300-point sweeps: {polls} /health polls, the slowest {slowest:?}");
     assert!(polls >= 2, "the sweeps took {polls} polls");
     assert!(slowest < fast(), "/health took {slowest:?} while sweeps validated");
 }

@@ -145,7 +145,7 @@ impl Store {
                 finish_tx(tx, outcome).await
             }
             Store::Postgres(pool) => {
-                let mut tx = pool.begin().await?;
+                let mut tx = super::postgres::begin(pool).await?;
                 sqlx::query("SELECT pg_advisory_xact_lock(hashtext('grainflow-owner:' || $1))")
                     .bind(owner)
                     .execute(&mut *tx)

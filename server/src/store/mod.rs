@@ -364,7 +364,7 @@ impl Store {
                 finish_commit(tx, done).await
             }
             Store::Postgres(pool) => {
-                let mut tx = pool.begin().await?;
+                let mut tx = postgres::begin(pool).await?;
                 let done = finish_on!(&mut *tx, HOLDS_FOR_UPDATE_SQL, id, lease_token, now_ms, outcome, publish);
                 finish_commit(tx, done).await
             }

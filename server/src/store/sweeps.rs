@@ -1,4 +1,5 @@
-//! Sweep header rows and a sweep's jobs on both backends.
+//! Sweep header rows and a sweep's jobs on both backends (a sweep is inserted with its
+//! jobs by `jobs.rs::insert_admitted`).
 
 use super::{JobRow, Store};
 use sqlx::FromRow;
@@ -14,13 +15,6 @@ pub struct SweepRow {
 }
 
 impl Store {
-    pub async fn insert_sweep(&self, sweep: &SweepRow) -> Result<(), sqlx::Error> {
-        const SQL: &str = "INSERT INTO sweeps (id, owner, name, keys_json, created_at_ms) VALUES ($1, $2, $3, $4, $5)";
-        on_pool!(self, pool => sqlx::query(SQL)
-            .bind(&sweep.id).bind(&sweep.owner).bind(&sweep.name).bind(&sweep.keys_json).bind(sweep.created_at_ms)
-            .execute(pool).await.map(|_| ()))
-    }
-
     pub async fn get_sweep(&self, id: &str) -> Result<Option<SweepRow>, sqlx::Error> {
         on_pool!(self, pool => sqlx::query_as::<_, SweepRow>("SELECT * FROM sweeps WHERE id = $1")
             .bind(id).fetch_optional(pool).await)

@@ -2,11 +2,20 @@
 //! and uses a fresh database (an SQLite file in a temporary directory, or a PostgreSQL
 //! database created and dropped by the test).
 
+mod as_user;
+mod attempt_dirs;
+mod auth;
 mod common;
 mod concurrency;
-mod lab;
+mod downloads;
+mod hostile;
 mod lifecycle;
+mod process;
+mod quotas;
+mod races;
 mod recovery;
 mod results;
+mod reuse;
 mod submit;
+mod sweeps;
 mod workers;

@@ -7,6 +7,7 @@ pub mod error;
 pub mod frame;
 pub mod job;
 pub mod lab;
+pub mod live;
 pub mod stream;
 
 pub use cases::{CaseInfo, CaseList};

@@ -1,7 +1,9 @@
 //! Local commands: run a scene with a progress bar, validate a scene.
 
+use grainflow_api::live::LiveWriter;
+use grainflow_api::{FrameView, StreamProgress, encode_frame};
 use grainflow_solver::output::manifest::RunStatus;
-use grainflow_solver::run::{CancelFlag, Progress, RunObserver, RunOptions, run as run_scene};
+use grainflow_solver::run::{CancelFlag, Frame, Progress, RunObserver, RunOptions, run as run_scene};
 use grainflow_solver::scene::load_scene_file;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -9,14 +11,44 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-/// Progress on a terminal as a bar; elsewhere as plain lines every few seconds.
+/// Progress on a terminal as a bar; elsewhere as plain lines every few seconds. With
+/// `--live DIR`, progress and (while someone watches) frames also go to the live files.
 struct Reporter {
     bar: Option<ProgressBar>,
     last_line: Instant,
+    live: Option<LiveWriter>,
+    frames: u64,
 }
 
 impl RunObserver for Reporter {
+    fn frame(&mut self, f: &Frame) {
+        let Some(live) = &self.live else { return };
+        // The first frame always, so a watcher sees the initial state at once.
+        if self.frames > 0 && !live.watched() {
+            return;
+        }
+        let view =
+            FrameView { time_s: f.time_s, step: f.step, positions: &f.positions, kinds: &f.kinds, fields: &f.fields };
+        if let Ok(bytes) = encode_frame(view) {
+            live.frame(bytes);
+            self.frames += 1;
+        }
+    }
+
     fn progress(&mut self, p: &Progress) {
+        if let Some(live) = &self.live {
+            live.progress(&StreamProgress {
+                time_s: p.time_s,
+                end_time_s: p.end_time_s,
+                step: p.step,
+                fraction: p.fraction,
+                steps_per_second: p.steps_per_second,
+                wall_s: p.wall_s,
+                eta_s: p.eta_s,
+                dt_s: p.dt_s,
+                max_speed_m_s: p.max_speed_m_s,
+            });
+        }
         let msg = format!(
             "t = {:.4}/{:.4} s, {:.0} steps/s, ETA {:.0} s",
             p.time_s,
@@ -45,7 +77,21 @@ impl RunObserver for Reporter {
     }
 }
 
-pub fn run(scene_path: &Path, out: &Path, threads: Option<usize>, set: &[String], json: bool) -> ExitCode {
+/// Where a run reports live progress and frames (`grainflow run --live DIR`), for the
+/// server's Slurm executor; `None` for a plain run.
+pub struct LiveOptions<'a> {
+    pub dir: Option<&'a Path>,
+    pub frame_interval_ms: u64,
+}
+
+pub fn run(
+    scene_path: &Path,
+    out: &Path,
+    threads: Option<usize>,
+    set: &[String],
+    json: bool,
+    live: LiveOptions,
+) -> ExitCode {
     let loaded = match load_scene_file(scene_path, set) {
         Ok(l) => l,
         Err(errors) => {
@@ -67,8 +113,19 @@ pub fn run(scene_path: &Path, out: &Path, threads: Option<usize>, set: &[String]
         bar.set_style(ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}").expect("valid template"));
         bar
     });
-    let mut reporter = Reporter { bar, last_line: Instant::now() };
-    let options = RunOptions { threads, ..Default::default() };
+    let live_writer = match live.dir.map(LiveWriter::start).transpose() {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("error: cannot write live files to {}: {e}", live.dir.unwrap_or(out).display());
+            return ExitCode::from(1);
+        }
+    };
+    let mut options = RunOptions { threads, ..Default::default() };
+    if live_writer.is_some() {
+        options.progress_interval = Duration::from_millis(100);
+        options.frame_interval = Some(Duration::from_millis(live.frame_interval_ms.max(20)));
+    }
+    let mut reporter = Reporter { bar, last_line: Instant::now(), live: live_writer, frames: 0 };
     let manifest = match run_scene(&loaded.scene, out, &options, &cancel, &mut reporter) {
         Ok(m) => m,
         Err(e) => {
@@ -78,6 +135,9 @@ pub fn run(scene_path: &Path, out: &Path, threads: Option<usize>, set: &[String]
     };
     if let Some(bar) = &reporter.bar {
         bar.finish_and_clear();
+    }
+    if let Some(live) = reporter.live.take() {
+        live.close();
     }
     if json {
         println!("{}", serde_json::to_string_pretty(&manifest).expect("manifest serialises"));

@@ -4,7 +4,6 @@ mod bench;
 mod local;
 mod remote;
 mod study;
-mod sweep;
 
 use clap::{Parser, Subcommand};
 use grainflow_api::JobState;
@@ -38,6 +37,13 @@ enum Command {
         /// Print the manifest as JSON when done.
         #[arg(long)]
         json: bool,
+        /// Also write live progress and frames into DIR (`progress.json`, `frame.bin`), as the
+        /// server's Slurm executor asks; frames only while a watcher touches `DIR/watched`.
+        #[arg(long, value_name = "DIR")]
+        live: Option<PathBuf>,
+        /// Least interval between live frames, ms (with --live).
+        #[arg(long, default_value_t = 250)]
+        frame_interval_ms: u64,
     },
     /// Check a scene file and print every problem found.
     Validate {
@@ -172,23 +178,28 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let address = cli.server;
     match cli.command {
-        Command::Run { scene, out, threads, set, json } => local::run(&scene, &out, threads, &set, json),
+        Command::Run { scene, out, threads, set, json, live, frame_interval_ms } => {
+            let live = local::LiveOptions { dir: live.as_deref(), frame_interval_ms };
+            local::run(&scene, &out, threads, &set, json, live)
+        }
         Command::Validate { scene, set, json } => local::validate(&scene, &set, json),
         Command::Bench { quick, out, json } => bench::bench(quick, &out, json),
         Command::Study { study: file, out } => study::study(&file, &out),
         Command::Estimate { scene, set, threads, recalibrate, json } => {
             local::estimate(&scene, &set, threads, recalibrate, json)
         }
-        Command::Sweep { scene, vary, set, name, priority, reuse, no_wait, json } => sweep::run(sweep::SweepArgs {
-            scene: &scene,
-            vary: &vary,
-            set: &set,
-            server: &address,
-            name,
-            priority,
-            reuse,
-            no_wait,
-            json,
+        Command::Sweep { scene, vary, set, name, priority, reuse, no_wait, json } => remote::block_on(async {
+            let args = remote::sweep::SweepArgs {
+                scene: &scene,
+                vary: &vary,
+                set: &set,
+                name,
+                priority,
+                reuse,
+                no_wait,
+                json,
+            };
+            remote::sweep::run(&server(&address)?, args).await
         }),
         Command::Submit { scene, set, watch, owner, reuse, priority, json } => remote::block_on(async {
             let s = server(&address)?;

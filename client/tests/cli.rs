@@ -96,6 +96,13 @@ async fn validation_errors_read_like_a_compiler() {
     );
     assert!(out.stderr.contains(&format!("{path}: error: time.end_s:")), "{out:?}");
     assert!(out.stderr.contains("nothing was submitted"), "{out:?}");
+    // A sweep goes through the same client: the same report and exit code.
+    let out = grainflow(&server.base, &["sweep", path, "--vary", "numerics.particle_spacing_m=0.005,0.006"]).await;
+    assert_eq!(out.code, 2, "sweep: {out:?}");
+    assert!(
+        out.stderr.contains(&format!("{path}:{line}:1: error: numerics.courant: must be in (0, 1), got 1.5")),
+        "sweep: {out:?}"
+    );
     // The local check says the same without a server.
     let local = grainflow("http://127.0.0.1:1", &["validate", path]).await;
     assert_eq!(local.code, 2, "{local:?}");
@@ -114,7 +121,8 @@ async fn clear_messages_for_missing_jobs_and_servers() {
     let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let down = format!("http://{}", free.local_addr().unwrap());
     drop(free);
-    for command in [&["list"][..], &["status", "x"], &["submit", SCENE]] {
+    for command in [&["list"][..], &["status", "x"], &["submit", SCENE], &["sweep", SCENE, "--vary", "time.end_s=0.1"]]
+    {
         let out = grainflow(&down, command).await;
         assert_eq!(out.code, 3, "{command:?}: {out:?}");
         assert!(out.stderr.contains(&format!("cannot reach the grainflow server at {down}")), "{out:?}");
@@ -164,4 +172,15 @@ async fn bearer_token_is_sent() {
     assert!(head.contains("authorization: bearer s3cret"), "{head}");
     assert_eq!(out.code, 5, "{out:?}");
     assert!(out.stderr.contains("invalid token") && out.stderr.contains("GRAINFLOW_TOKEN"), "{out:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sweep_exit_code_for_a_refused_token() {
+    // A real server that requires tokens, with no valid one given: 401 is exit code 5.
+    let server = TestServer::start_with(|config| config.require_auth = true).await;
+    let out =
+        grainflow_with(&server.base, &["sweep", SCENE, "--vary", "time.end_s=0.1"], &[("GRAINFLOW_TOKEN", "gf_nope")])
+            .await;
+    assert_eq!(out.code, 5, "{out:?}");
+    assert!(out.stderr.contains("GRAINFLOW_TOKEN"), "{out:?}");
 }

@@ -9,9 +9,6 @@ use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use sha2::{Digest, Sha256};
-use std::collections::HashMap;
-use std::sync::Mutex;
-use std::time::Instant;
 
 /// Who is calling: a user with a valid token, or the open local caller (no users, loopback),
 /// who sees everything like an admin.
@@ -130,7 +127,10 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
     }
     if request.method() == Method::POST
         && (path.ends_with("/jobs") || path.ends_with("/sweeps"))
-        && let Err(retry_after_s) = state.limiter.check(&bucket)
+        && let Err(retry_after_s) = match state.limiter.check(&state.store, &bucket).await {
+            Ok(verdict) => verdict,
+            Err(e) => return ApiError::from(e).into_response(),
+        }
     {
         let limiter = &state.limiter;
         let mut response = ApiError::new(
@@ -155,33 +155,21 @@ pub async fn authenticate(State(state): State<AppState>, mut request: Request, n
 }
 
 /// A token bucket per API token: `burst` submissions at once, refilled at `rate_per_s`.
+/// The buckets live in the database (`rate_buckets`), so every API process draws from the
+/// same one.
 #[derive(Debug)]
 pub struct RateLimiter {
     pub rate_per_s: f64,
     pub burst: u32,
-    buckets: Mutex<HashMap<String, (f64, Instant)>>,
 }
 
 impl RateLimiter {
     pub fn new(rate_per_s: f64, burst: u32) -> Self {
-        RateLimiter { rate_per_s: rate_per_s.max(0.0), burst: burst.max(1), buckets: Mutex::new(HashMap::new()) }
+        RateLimiter { rate_per_s: rate_per_s.max(0.0), burst: burst.max(1) }
     }
 
     /// Takes one submission from `key`'s bucket, or says how many seconds until one is free.
-    pub fn check(&self, key: &str) -> Result<(), f64> {
-        let now = Instant::now();
-        let mut buckets = self.buckets.lock().expect("rate limiter lock");
-        let burst = f64::from(self.burst);
-        let (tokens, last) = buckets.entry(key.to_string()).or_insert((burst, now));
-        *tokens = (*tokens + now.duration_since(*last).as_secs_f64() * self.rate_per_s).min(burst);
-        *last = now;
-        if *tokens >= 1.0 {
-            *tokens -= 1.0;
-            Ok(())
-        } else if self.rate_per_s > 0.0 {
-            Err((1.0 - *tokens) / self.rate_per_s)
-        } else {
-            Err(f64::INFINITY)
-        }
+    pub async fn check(&self, store: &crate::store::Store, key: &str) -> Result<Result<(), f64>, sqlx::Error> {
+        store.take_submission(key, self.burst, self.rate_per_s, crate::time::now_ms()).await
     }
 }

@@ -72,6 +72,41 @@ pub struct Config {
     /// Default quota: estimated particle-steps per job.
     #[arg(long, env = "GRAINFLOW_QUOTA_PARTICLE_STEPS", default_value_t = 10_000_000_000_000)]
     pub quota_particle_steps: i64,
+    /// How workers run jobs: `local` (the solver in this process) or `slurm` (each job an
+    /// `sbatch` of `grainflow run` on the cluster; `--role worker` only).
+    #[arg(long, env = "GRAINFLOW_EXECUTOR", value_enum, default_value_t = Executor::Local)]
+    pub executor: Executor,
+    /// Slurm: partition (`sbatch --partition`); default the cluster's default partition.
+    #[arg(long, env = "GRAINFLOW_SLURM_PARTITION")]
+    pub slurm_partition: Option<String>,
+    /// Slurm: account (`sbatch --account`).
+    #[arg(long, env = "GRAINFLOW_SLURM_ACCOUNT")]
+    pub slurm_account: Option<String>,
+    /// Slurm: time limit = this factor × the job's predicted wall time (from its cost
+    /// estimate and a short calibration run at claim time).
+    #[arg(long, env = "GRAINFLOW_SLURM_TIME_MARGIN", default_value_t = 3.0)]
+    pub slurm_time_margin: f64,
+    /// Slurm: least time limit, minutes.
+    #[arg(long, env = "GRAINFLOW_SLURM_MIN_MINUTES", default_value_t = 10)]
+    pub slurm_min_minutes: u64,
+    /// Slurm: a fixed time limit in minutes instead of the estimate.
+    #[arg(long, env = "GRAINFLOW_SLURM_TIME_MINUTES")]
+    pub slurm_time_minutes: Option<u64>,
+    /// Slurm: an extra `sbatch` option, e.g. `--qos=long` (repeatable).
+    #[arg(
+        long = "slurm-sbatch-arg",
+        env = "GRAINFLOW_SLURM_SBATCH_ARGS",
+        value_delimiter = ' ',
+        allow_hyphen_values = true
+    )]
+    pub slurm_sbatch_args: Vec<String>,
+    /// Slurm: the `grainflow` CLI as the compute nodes see it; default the `grainflow` next
+    /// to this binary, else `grainflow` on the nodes' PATH.
+    #[arg(long, env = "GRAINFLOW_SLURM_GRAINFLOW")]
+    pub slurm_grainflow: Option<PathBuf>,
+    /// Slurm: interval of `squeue` polls and lease renewals of submitted jobs, ms.
+    #[arg(long, env = "GRAINFLOW_SLURM_POLL_MS", default_value_t = 1_000)]
+    pub slurm_poll_ms: u64,
     /// Default quota: stored result bytes per user.
     #[arg(long, env = "GRAINFLOW_QUOTA_RESULT_BYTES", default_value_t = 50 * 1024 * 1024 * 1024)]
     pub quota_result_bytes: i64,
@@ -83,6 +118,13 @@ pub enum Role {
     Api,
     Worker,
     All,
+}
+
+/// How a worker runs a claimed job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Executor {
+    Local,
+    Slurm,
 }
 
 impl Config {
@@ -99,6 +141,16 @@ impl Config {
         self.database_url
             .clone()
             .unwrap_or_else(|| format!("sqlite://{}", self.data_dir.join("grainflow.db").display()))
+    }
+
+    /// Where the live progress and frame files of running jobs live (`live/<id>/`).
+    pub fn live_dir(&self, id: &str) -> PathBuf {
+        self.data_dir.join("live").join(id)
+    }
+
+    /// Where the Slurm executor keeps each job's batch script, scene and Slurm output.
+    pub fn slurm_dir(&self, id: &str) -> PathBuf {
+        self.data_dir.join("slurm").join(id)
     }
 
     /// Where job result directories live.

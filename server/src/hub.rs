@@ -4,6 +4,7 @@
 use axum::body::Bytes;
 use grainflow_api::{JobState, StreamProgress};
 use std::collections::HashMap;
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use tokio::sync::watch;
 
@@ -15,11 +16,18 @@ pub struct JobChannel {
     pub frame: watch::Sender<Option<Bytes>>,
     /// The latest known state (a hint to re-read the job).
     pub state: watch::Sender<Option<JobState>>,
+    /// Whether a relay task copies this job's live files into the cells (one per process).
+    pub relaying: AtomicBool,
 }
 
 impl JobChannel {
     fn new() -> Self {
-        Self { progress: watch::Sender::new(None), frame: watch::Sender::new(None), state: watch::Sender::new(None) }
+        Self {
+            progress: watch::Sender::new(None),
+            frame: watch::Sender::new(None),
+            state: watch::Sender::new(None),
+            relaying: AtomicBool::new(false),
+        }
     }
 }
 
@@ -42,6 +50,11 @@ impl Hub {
         if let Some(channel) = channel {
             channel.state.send_replace(Some(state));
         }
+    }
+
+    /// The channel of a job if one exists.
+    pub fn get(&self, id: &str) -> Option<Arc<JobChannel>> {
+        self.channels.lock().expect("hub lock").get(id).cloned()
     }
 
     /// Notifies and forgets a job that has reached a terminal state.

@@ -8,6 +8,7 @@ use crate::state::AppState;
 use crate::store::{JobRow, Outcome};
 use crate::time::now_ms;
 use axum::body::Bytes;
+use grainflow_api::live::LiveWriter;
 use grainflow_api::{FrameView, JobProgress, JobState, StreamProgress, encode_frame};
 use grainflow_solver::output::manifest::RunStatus;
 use grainflow_solver::run::{CancelFlag, Frame, Progress, RunObserver, RunOptions, run};
@@ -43,6 +44,20 @@ async fn worker_loop(state: AppState, name: String) {
         if state.is_shutting_down() {
             break;
         }
+        let slurm = state.config.executor == crate::config::Executor::Slurm;
+        if slurm {
+            // First the Slurm jobs a stopped worker left behind (a restart finds its own).
+            let lease_end = now_ms() + state.config.lease_ms as i64;
+            match state.store.adopt_slurm_job(&name, lease_end, now_ms()).await {
+                Ok(Some(job)) => {
+                    tracing::info!(job = %job.id, worker = %name, "adopted a running Slurm job");
+                    crate::slurm::adopt(&state, job, &name).await;
+                    continue;
+                }
+                Ok(None) => {}
+                Err(e) => tracing::warn!(worker = %name, "adopt failed: {e}"),
+            }
+        }
         let token = uuid::Uuid::new_v4().to_string();
         let now = now_ms();
         let lease_end = now + state.config.lease_ms as i64;
@@ -52,7 +67,11 @@ async fn worker_loop(state: AppState, name: String) {
                 if let Err(e) = state.store.attempt_started(&job, &token, now).await {
                     tracing::warn!(job = %job.id, "cannot record the attempt: {e}");
                 }
-                run_job(&state, job, token).await;
+                if slurm {
+                    crate::slurm::run_job(&state, job, token).await;
+                } else {
+                    run_job(&state, job, token).await;
+                }
                 continue;
             }
             Ok(None) => {}
@@ -105,11 +124,14 @@ async fn sweeper_loop(state: AppState) {
 struct JobObserver {
     channel: Arc<JobChannel>,
     log: Option<std::fs::File>,
+    /// The live files other processes relay (`grainflow_api::live`).
+    live: Option<LiveWriter>,
+    frames: u64,
 }
 
 impl RunObserver for JobObserver {
     fn progress(&mut self, p: &Progress) {
-        self.channel.progress.send_replace(Some(StreamProgress {
+        let progress = StreamProgress {
             time_s: p.time_s,
             end_time_s: p.end_time_s,
             step: p.step,
@@ -119,16 +141,27 @@ impl RunObserver for JobObserver {
             eta_s: p.eta_s,
             dt_s: p.dt_s,
             max_speed_m_s: p.max_speed_m_s,
-        }));
+        };
+        if let Some(live) = &self.live {
+            live.progress(&progress);
+        }
+        self.channel.progress.send_replace(Some(progress));
     }
 
     fn frame(&mut self, f: &Frame) {
-        if self.channel.frame.receiver_count() == 0 {
+        // The first frame (the initial state) always, so a watcher has it at once; later
+        // ones only while someone watches, here or through another process.
+        let remote = self.live.as_ref().is_some_and(LiveWriter::watched);
+        if self.frames > 0 && self.channel.frame.receiver_count() == 0 && !remote {
             return;
         }
         let view =
             FrameView { time_s: f.time_s, step: f.step, positions: &f.positions, kinds: &f.kinds, fields: &f.fields };
         if let Ok(bytes) = encode_frame(view) {
+            self.frames += 1;
+            if let Some(live) = &self.live {
+                live.frame(bytes.clone());
+            }
             self.channel.frame.send_replace(Some(Bytes::from(bytes)));
         }
     }
@@ -140,7 +173,7 @@ impl RunObserver for JobObserver {
     }
 }
 
-fn append_log(dir: &Path, line: &str) {
+pub(crate) fn append_log(dir: &Path, line: &str) {
     if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(dir.join("log.txt")) {
         let _ = writeln!(f, "[{}] {line}", crate::time::rfc3339(now_ms()));
     }
@@ -162,7 +195,7 @@ pub fn dir_size(dir: &Path) -> u64 {
 }
 
 /// Creates `dir`, or empties it of everything but `log.txt`.
-fn clear_except_log(dir: &Path) -> std::io::Result<()> {
+pub(crate) fn clear_except_log(dir: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     for entry in std::fs::read_dir(dir)? {
         let entry = entry?;
@@ -240,10 +273,18 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
         write_snapshots: true,
     };
     let log = std::fs::OpenOptions::new().create(true).append(true).open(out_dir.join("log.txt")).ok();
-    let mut observer = JobObserver { channel: channel.clone(), log };
+    let live = start_live(state, &id).await;
+    let mut observer = JobObserver { channel: channel.clone(), log, live, frames: 0 };
     let run_dir = out_dir.clone();
     let run_cancel = cancel.clone();
-    let result = tokio::task::spawn_blocking(move || run(&scene, &run_dir, &options, &run_cancel, &mut observer)).await;
+    let result = tokio::task::spawn_blocking(move || {
+        let result = run(&scene, &run_dir, &options, &run_cancel, &mut observer);
+        if let Some(live) = observer.live.take() {
+            live.close();
+        }
+        result
+    })
+    .await;
     heartbeat.abort();
     state.running.lock().expect("running lock").remove(&id);
 
@@ -300,11 +341,11 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     finish(state, &id, &token, outcome).await;
 }
 
-fn progress_of(p: StreamProgress) -> JobProgress {
+pub(crate) fn progress_of(p: StreamProgress) -> JobProgress {
     JobProgress { time_s: p.time_s, step: p.step, fraction: p.fraction }
 }
 
-fn failure(message: String) -> Outcome {
+pub(crate) fn failure(message: String) -> Outcome {
     Outcome {
         state: JobState::Failed,
         error: Some(message),
@@ -314,13 +355,39 @@ fn failure(message: String) -> Outcome {
     }
 }
 
-async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
+/// A fresh live directory for an attempt (the files of an earlier attempt removed) and its
+/// writer; `None` (logged) if the data directory refuses it: the run goes on without.
+pub async fn start_live(state: &AppState, id: &str) -> Option<LiveWriter> {
+    let dir = state.config.live_dir(id);
+    let result = tokio::task::spawn_blocking(move || {
+        let _ = std::fs::remove_dir_all(&dir);
+        LiveWriter::start(&dir)
+    })
+    .await;
+    match result {
+        Ok(Ok(writer)) => Some(writer),
+        Ok(Err(e)) => {
+            tracing::warn!(job = %id, "no live files: {e}");
+            None
+        }
+        Err(_) => None,
+    }
+}
+
+/// Removes a finished job's live directory.
+pub async fn remove_live(state: &AppState, id: &str) {
+    let dir = state.config.live_dir(id);
+    let _ = tokio::task::spawn_blocking(move || std::fs::remove_dir_all(dir)).await;
+}
+
+pub(crate) async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome) {
     let dir = job_dir(state, id);
     outcome.result_bytes = Some(tokio::task::spawn_blocking(move || dir_size(&dir)).await.unwrap_or(0) as i64);
     match state.store.finish(id, token, now_ms(), &outcome).await {
         Ok(true) => {
             tracing::info!(job = %id, state = %outcome.state, "finished");
             state.hub.finish(id, outcome.state);
+            remove_live(state, id).await;
         }
         Ok(false) => {
             let _ = state.store.attempt_ended(id, token, "lost", now_ms()).await;

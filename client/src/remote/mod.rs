@@ -8,6 +8,7 @@ pub mod http;
 pub mod list;
 pub mod status;
 pub mod submit;
+pub mod sweep;
 pub mod watch;
 
 pub use error::CliError;

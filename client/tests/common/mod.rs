@@ -51,12 +51,18 @@ pub struct TestServer {
 
 impl TestServer {
     pub async fn start() -> TestServer {
+        Self::start_with(|_| {}).await
+    }
+
+    /// Like [`TestServer::start`], with the configuration changed by `change` first.
+    pub async fn start_with(change: impl FnOnce(&mut Config)) -> TestServer {
         let data = TempDir::new("cli-server");
         let mut config = Config::with_data_dir(data.path());
         config.database_url = Some(format!("sqlite://{}", data.path().join("grainflow.db").display()));
         config.heartbeat_ms = 200;
         config.sweep_ms = 200;
         config.frame_interval_ms = 100;
+        change(&mut config);
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let service = grainflow_server::start(config, listener).await.expect("start service");
         let base = format!("http://{}", service.addr);

@@ -1,6 +1,7 @@
 //! `GET /jobs/{id}/stream`: the job websocket. Sends the current state first, then
 //! progress (at most ~10 per second), state changes and the latest snapshot frames
 //! (intermediate frames are dropped for slow clients), and ends with the final state.
+//! Jobs running in other processes or on Slurm are relayed from their live files (`live.rs`).
 
 use crate::auth::Caller;
 use crate::error::ApiError;
@@ -84,6 +85,12 @@ async fn watch_job(
     let mut progress = channel.progress.subscribe();
     let mut frames = channel.frame.subscribe();
     let mut states = channel.state.subscribe();
+    // What is there already goes out at once: the latest frame (the initial state from the
+    // first step on) and progress.
+    frames.mark_changed();
+    progress.mark_changed();
+    // A job run by another process (or a Slurm job) reaches this process through its live files.
+    crate::live::ensure_relay(&state, &id, &channel);
     // `channel` stays alive with this watcher, so its cells outlive the job's run.
     let mut last = None;
     // A terminal first state is sent as `state` and then `final`, so every client

@@ -2,6 +2,7 @@
 //! migrations. Queries shared by both backends live here; connecting and claiming, which
 //! differ, live in the backend modules.
 
+pub mod hosts;
 pub mod lab;
 mod postgres;
 mod sqlite;
@@ -248,7 +249,7 @@ impl Store {
     ) -> Result<bool, sqlx::Error> {
         const SQL: &str = "UPDATE jobs SET state = $3, finished_at_ms = $4, error = $5, \
              diagnosis_json = $6, result_bytes = $7, progress_time_s = $8, progress_step = $9, \
-             progress_fraction = $10, lease_token = NULL, lease_expires_ms = NULL \
+             progress_fraction = $10, lease_token = NULL, lease_expires_ms = NULL, slurm_job_id = NULL \
              WHERE id = $1 AND lease_token = $2 AND state IN ('running', 'cancelling')";
         // The job's outcome and its attempt's outcome are one transaction, so a process
         // killed between the two writes cannot leave a succeeded job whose attempt looks lost.
@@ -323,20 +324,22 @@ impl Store {
     }
 
     /// Re-queues jobs whose lease has expired (up to their maximum attempts), fails those
-    /// out of attempts, and completes cancellations whose worker is gone.
+    /// out of attempts, and completes cancellations whose worker is gone. Jobs running as
+    /// Slurm jobs are left to the Slurm workers, which adopt them (`hosts.rs`): the Slurm
+    /// job may well still be running.
     pub async fn sweep(&self, now_ms: i64) -> Result<Swept, sqlx::Error> {
         const REQUEUE: &str = "UPDATE jobs SET state = 'queued', lease_token = NULL, \
              lease_expires_ms = NULL, worker = NULL \
-             WHERE state = 'running' AND lease_expires_ms < $1 AND attempts < max_attempts \
+             WHERE state = 'running' AND lease_expires_ms < $1 AND attempts < max_attempts AND slurm_job_id IS NULL \
              RETURNING id";
         const FAIL: &str = "UPDATE jobs SET state = 'failed', finished_at_ms = $1, \
              error = 'worker stopped heartbeating and the job is out of attempts', \
              lease_token = NULL, lease_expires_ms = NULL \
-             WHERE state = 'running' AND lease_expires_ms < $1 AND attempts >= max_attempts \
+             WHERE state = 'running' AND lease_expires_ms < $1 AND attempts >= max_attempts AND slurm_job_id IS NULL \
              RETURNING id";
         const CANCEL: &str = "UPDATE jobs SET state = 'cancelled', finished_at_ms = $1, \
              error = 'cancelled', lease_token = NULL, lease_expires_ms = NULL \
-             WHERE state = 'cancelling' AND lease_expires_ms < $1 RETURNING id";
+             WHERE state = 'cancelling' AND lease_expires_ms < $1 AND slurm_job_id IS NULL RETURNING id";
         on_pool!(self, pool => Ok(Swept {
             requeued: sqlx::query_scalar(REQUEUE).bind(now_ms).fetch_all(pool).await?,
             failed: sqlx::query_scalar(FAIL).bind(now_ms).fetch_all(pool).await?,

@@ -1,5 +1,6 @@
 //! PostgreSQL backend: a pool, and the claim as one `UPDATE … RETURNING` over a
-//! `FOR UPDATE SKIP LOCKED` sub-select so concurrent workers never take the same job.
+//! `FOR UPDATE SKIP LOCKED` sub-select so concurrent workers never take the same job,
+//! serialised by an advisory lock so per-user running quotas hold across processes.
 
 use super::JobRow;
 use sqlx::PgPool;
@@ -20,12 +21,22 @@ pub(super) async fn claim(
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
     let sql = super::lab::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
-    sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
+    // One claim at a time across every worker process: the running counts the claim reads
+    // are then those of every earlier claim, so two workers cannot both start the last job
+    // a user's running-jobs quota allows. The lock ends with the transaction.
+    let mut tx = pool.begin().await?;
+    sqlx::query("SELECT pg_advisory_xact_lock($1)").bind(CLAIM_LOCK).execute(&mut *tx).await?;
+    let row = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
         .bind(lease_token)
         .bind(lease_expires_ms)
         .bind(worker)
         .bind(now_ms)
         .bind(default_max_running)
-        .fetch_optional(pool)
-        .await
+        .fetch_optional(&mut *tx)
+        .await?;
+    tx.commit().await?;
+    Ok(row)
 }
+
+/// The advisory lock key of the claim ("grainflow claim").
+const CLAIM_LOCK: i64 = 0x6772_6169_6e66_6c6f;

@@ -1,7 +1,7 @@
-//! `grainflow sweep SCENE --vary key=v1,v2,… [--vary …]`: submits a parameter sweep to a
-//! grainflow server (`GRAINFLOW_SERVER`, token from `GRAINFLOW_TOKEN`), waits for it and
-//! prints the table of points, states and headline figures (or the JSON view).
+//! `grainflow sweep SCENE --vary key=v1,v2,… [--vary …]`: submits a parameter sweep through the shared HTTP client, waits for it and prints the table of points (or the JSON view).
 
+use super::error::CliError;
+use super::http::Server;
 use grainflow_api::{ErrorBody, SweepAxis, SweepRequest, SweepView};
 use std::path::Path;
 use std::process::ExitCode;
@@ -12,7 +12,6 @@ pub struct SweepArgs<'a> {
     pub scene: &'a Path,
     pub vary: &'a [String],
     pub set: &'a [String],
-    pub server: &'a str,
     pub name: Option<String>,
     pub priority: i64,
     pub reuse: bool,
@@ -38,42 +37,6 @@ pub fn parse_vary(raw: &str) -> Result<SweepAxis, String> {
         return Err(format!("--vary {raw}: no values"));
     }
     Ok(SweepAxis { key: key.to_string(), values })
-}
-
-fn client() -> Result<(reqwest::blocking::Client, Option<String>), String> {
-    let token = std::env::var("GRAINFLOW_TOKEN").ok().filter(|t| !t.is_empty());
-    let client = reqwest::blocking::Client::builder()
-        .timeout(Duration::from_secs(120))
-        .build()
-        .map_err(|e| format!("http client: {e}"))?;
-    Ok((client, token))
-}
-
-fn with_token(request: reqwest::blocking::RequestBuilder, token: &Option<String>) -> reqwest::blocking::RequestBuilder {
-    match token {
-        Some(t) => request.bearer_auth(t),
-        None => request,
-    }
-}
-
-/// A 2xx body as `T`, or the server's error as one readable message.
-fn read<T: serde::de::DeserializeOwned>(response: reqwest::blocking::Response) -> Result<T, String> {
-    let status = response.status();
-    let text = response.text().map_err(|e| format!("reading the reply: {e}"))?;
-    if status.is_success() {
-        return serde_json::from_str(&text).map_err(|e| format!("unexpected reply ({e}): {text}"));
-    }
-    match serde_json::from_str::<ErrorBody>(&text) {
-        Ok(body) => {
-            let mut message = format!("{status}: {}: {}", body.error.code, body.error.message);
-            if !body.error.details.is_null() {
-                message
-                    .push_str(&format!("\n{}", serde_json::to_string_pretty(&body.error.details).unwrap_or_default()));
-            }
-            Err(message)
-        }
-        Err(_) => Err(format!("{status}: {text}")),
-    }
 }
 
 fn figure(value: Option<f64>, digits: usize) -> String {
@@ -116,12 +79,14 @@ pub fn table(view: &SweepView) -> String {
     out
 }
 
-fn submit_and_wait(args: &SweepArgs) -> Result<SweepView, String> {
-    let scene = std::fs::read_to_string(args.scene).map_err(|e| format!("{}: {e}", args.scene.display()))?;
-    let format = if args.scene.extension().and_then(|e| e.to_str()) == Some("json") { "json" } else { "toml" };
-    let grid = args.vary.iter().map(|v| parse_vary(v)).collect::<Result<Vec<_>, _>>()?;
+/// Submits the sweep; a rejected scene is an `InvalidScene` (exit code 2) like `submit`.
+async fn submit_and_wait(server: &Server, args: &SweepArgs<'_>) -> Result<SweepView, CliError> {
+    let scene = std::fs::read_to_string(args.scene)
+        .map_err(|e| CliError::Other(format!("cannot read {}: {e}", args.scene.display())))?;
+    let format = if args.scene.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) { "json" } else { "toml" };
+    let grid = args.vary.iter().map(|v| parse_vary(v)).collect::<Result<Vec<_>, _>>().map_err(CliError::Other)?;
     if grid.is_empty() {
-        return Err("give at least one --vary key=v1,v2,…".to_string());
+        return Err(CliError::Other("give at least one --vary key=v1,v2,…".to_string()));
     }
     let request = SweepRequest {
         scene,
@@ -133,23 +98,19 @@ fn submit_and_wait(args: &SweepArgs) -> Result<SweepView, String> {
         priority: args.priority,
         reuse: args.reuse,
     };
-    let (client, token) = client()?;
-    let base = format!("{}{}", args.server.trim_end_matches('/'), grainflow_api::API_PREFIX);
-    let response = with_token(client.post(format!("{base}/sweeps")), &token)
-        .json(&request)
-        .send()
-        .map_err(|e| format!("cannot reach {}: {e}", args.server))?;
-    let mut view: SweepView = read(response)?;
+    let post = server.request(reqwest::Method::POST, "/sweeps").json(&request);
+    let mut view: SweepView = match server.json(post, None).await {
+        Ok(view) => view,
+        Err(CliError::Api { status: 422, body }) => return Err(invalid(args.scene, body)),
+        Err(e) => return Err(e),
+    };
     if !args.json {
         eprintln!("submitted sweep {} with {} points", view.id, view.points.len());
     }
     let mut last = String::new();
     while !args.no_wait && !view.done {
-        std::thread::sleep(Duration::from_secs(1));
-        let response = with_token(client.get(format!("{base}/sweeps/{}", view.id)), &token)
-            .send()
-            .map_err(|e| format!("cannot reach {}: {e}", args.server))?;
-        view = read(response)?;
+        tokio::time::sleep(Duration::from_secs(1)).await;
+        view = server.json(server.request(reqwest::Method::GET, &format!("/sweeps/{}", view.id)), None).await?;
         let counts: Vec<String> = view.counts.iter().map(|(state, n)| format!("{state} {n}")).collect();
         let line = counts.join(", ");
         if !args.json && line != last {
@@ -160,23 +121,25 @@ fn submit_and_wait(args: &SweepArgs) -> Result<SweepView, String> {
     Ok(view)
 }
 
-pub fn run(args: SweepArgs) -> ExitCode {
-    match submit_and_wait(&args) {
-        Ok(view) => {
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&view).unwrap_or_default());
-            } else {
-                print!("{}", table(&view));
-            }
-            let failed =
-                view.points.iter().any(|p| p.state.is_terminal() && p.state != grainflow_api::JobState::Succeeded);
-            if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
-        }
-        Err(message) => {
-            eprintln!("error: {message}");
-            ExitCode::from(2)
-        }
+fn invalid(scene: &Path, body: ErrorBody) -> CliError {
+    let issues = body.validation_issues();
+    if issues.is_empty() {
+        return CliError::Api { status: 422, body };
     }
+    CliError::InvalidScene { file: scene.display().to_string(), issues }
+}
+
+/// `grainflow sweep`: exit 0 when every point succeeded, 1 when one did not; the
+/// remote commands' codes (2 invalid scene, 3 unreachable, 4, 5 token refused) otherwise.
+pub async fn run(server: &Server, args: SweepArgs<'_>) -> Result<ExitCode, CliError> {
+    let view = submit_and_wait(server, &args).await?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&view).unwrap_or_default());
+    } else {
+        print!("{}", table(&view));
+    }
+    let failed = view.points.iter().any(|p| p.state.is_terminal() && p.state != grainflow_api::JobState::Succeeded);
+    Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
 }
 
 #[cfg(test)]

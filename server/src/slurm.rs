@@ -227,7 +227,7 @@ pub async fn run_job(state: &AppState, job: JobRow, token: String) {
     let (prepare_scene, prepare_script, prepare_slurm) = (scene_path.clone(), script_path.clone(), slurm_dir.clone());
     let prepared = tokio::task::spawn_blocking(move || -> std::io::Result<()> {
         clear_except_log(&prepare_out)?;
-        let _ = std::fs::remove_dir_all(&prepare_live);
+        crate::worker::clear_live(&prepare_live);
         std::fs::create_dir_all(&prepare_live)?;
         std::fs::create_dir_all(&prepare_slurm)?;
         std::fs::write(&prepare_scene, scene_json)?;

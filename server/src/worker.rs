@@ -355,12 +355,13 @@ pub(crate) fn failure(message: String) -> Outcome {
     }
 }
 
-/// A fresh live directory for an attempt (the files of an earlier attempt removed) and its
-/// writer; `None` (logged) if the data directory refuses it: the run goes on without.
+/// A fresh live directory for an attempt (progress and frame of an earlier attempt
+/// removed; a watcher's `watched` mark kept) and its writer; `None` (logged) if the data
+/// directory refuses it: the run goes on without.
 pub async fn start_live(state: &AppState, id: &str) -> Option<LiveWriter> {
     let dir = state.config.live_dir(id);
     let result = tokio::task::spawn_blocking(move || {
-        let _ = std::fs::remove_dir_all(&dir);
+        clear_live(&dir);
         LiveWriter::start(&dir)
     })
     .await;
@@ -371,6 +372,13 @@ pub async fn start_live(state: &AppState, id: &str) -> Option<LiveWriter> {
             None
         }
         Err(_) => None,
+    }
+}
+
+/// Removes the progress and frame files of a live directory.
+pub(crate) fn clear_live(dir: &Path) {
+    for name in [grainflow_api::live::PROGRESS_FILE, grainflow_api::live::FRAME_FILE] {
+        let _ = std::fs::remove_file(dir.join(name));
     }
 }
 

@@ -4,7 +4,9 @@
 use futures_util::StreamExt;
 use grainflow_api::{JobView, StreamMessage, decode_frame};
 use grainflow_server::{Config, Service};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -224,6 +226,10 @@ impl Drop for TestServer {
 pub struct Watched {
     pub messages: Vec<StreamMessage>,
     pub frames: usize,
+    /// Frames before the `final` message.
+    pub frames_before_final: usize,
+    /// Steps of the frames, in order.
+    pub frame_steps: Vec<u64>,
     pub final_job: Option<JobView>,
 }
 
@@ -250,6 +256,10 @@ pub async fn watch(url: String, timeout: Duration) -> Watched {
                 assert!(!frame.positions.is_empty());
                 assert_eq!(frame.kinds.len(), frame.positions.len());
                 seen.frames += 1;
+                seen.frame_steps.push(frame.step);
+                if seen.final_job.is_none() {
+                    seen.frames_before_final += 1;
+                }
             }
             Message::Close(_) => {}
             _ => {}
@@ -274,4 +284,67 @@ macro_rules! on_both_backends {
             }
         }
     };
+}
+
+/// A `grainflow-server` process with its own environment, listening on port 0.
+pub struct Process {
+    pub child: Child,
+    pub base: String,
+}
+
+impl Process {
+    pub fn start(role: &str, url: &str, data: &TempDir) -> Process {
+        Self::start_with(role, url, data, &[], &[])
+    }
+
+    /// With extra environment variables and arguments.
+    pub fn start_with(role: &str, url: &str, data: &TempDir, env: &[(&str, &str)], args: &[&str]) -> Process {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_grainflow-server"))
+            .args(args)
+            .env("GRAINFLOW_LISTEN", "127.0.0.1:0")
+            .env("GRAINFLOW_DATA_DIR", data.path())
+            .env("DATABASE_URL", url)
+            .env("GRAINFLOW_ROLE", role)
+            .env("GRAINFLOW_WORKERS", "1")
+            .env("GRAINFLOW_LEASE_MS", "1500")
+            .env("GRAINFLOW_HEARTBEAT_MS", "200")
+            .env("GRAINFLOW_SWEEP_MS", "200")
+            .env("NO_COLOR", "1")
+            .env("RUST_LOG", "info")
+            .envs(env.iter().copied())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start grainflow-server");
+        let stdout = child.stdout.take().unwrap();
+        let mut lines = BufReader::new(stdout).lines();
+        let addr = loop {
+            let line = lines.next().expect("server exited before listening").unwrap();
+            if let Some(rest) = line.split("addr=").nth(1) {
+                break rest.split_whitespace().next().unwrap().to_string();
+            }
+        };
+        // GRAINFLOW_TEST_LOG=1 shows the processes' logs.
+        let show = std::env::var_os("GRAINFLOW_TEST_LOG").is_some();
+        let tag = format!("[{role} {}]", child.id());
+        std::thread::spawn(move || {
+            for line in lines.map_while(Result::ok) {
+                if show {
+                    eprintln!("{tag} {line}");
+                }
+            }
+        });
+        Process { child, base: format!("http://{addr}/api/v1") }
+    }
+
+    pub fn worker_prefix(&self) -> String {
+        format!("pid{}-", self.child.id())
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
 }

@@ -4,9 +4,11 @@
 
 mod common;
 mod concurrency;
+mod hosts;
 mod lab;
 mod lifecycle;
 mod recovery;
 mod results;
+mod slurm;
 mod submit;
 mod workers;

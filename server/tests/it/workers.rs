@@ -1,61 +1,14 @@
 //! API and worker roles as real processes on one PostgreSQL and one shared data
 //! directory: one `--role api` and two `--role worker` processes run 10 jobs; one worker
 //! is SIGKILLed mid-job; every job succeeds exactly once and the killed attempt shows in
-//! the job's history as `lost`.
+//! the job's history as `lost`; a job watched through the API process streams progress
+//! and frames from whichever worker runs it.
 
-use crate::common::{Backend, TempDir, TestDb, overrides, scene_text};
-use grainflow_api::{JobState, JobView};
+use crate::common::{Backend, Process, TempDir, TestDb, overrides, scene_text, watch};
+use grainflow_api::{JobState, JobView, StreamMessage};
 use grainflow_server::Store;
 use std::collections::HashSet;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-struct Process {
-    child: Child,
-    base: String,
-}
-
-impl Process {
-    fn start(role: &str, url: &str, data: &TempDir) -> Process {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_grainflow-server"))
-            .env("GRAINFLOW_LISTEN", "127.0.0.1:0")
-            .env("GRAINFLOW_DATA_DIR", data.path())
-            .env("DATABASE_URL", url)
-            .env("GRAINFLOW_ROLE", role)
-            .env("GRAINFLOW_WORKERS", "1")
-            .env("GRAINFLOW_LEASE_MS", "1500")
-            .env("GRAINFLOW_HEARTBEAT_MS", "200")
-            .env("GRAINFLOW_SWEEP_MS", "200")
-            .env("NO_COLOR", "1")
-            .env("RUST_LOG", "info")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start grainflow-server");
-        let stdout = child.stdout.take().unwrap();
-        let mut lines = BufReader::new(stdout).lines();
-        let addr = loop {
-            let line = lines.next().expect("server exited before listening").unwrap();
-            if let Some(rest) = line.split("addr=").nth(1) {
-                break rest.split_whitespace().next().unwrap().to_string();
-            }
-        };
-        std::thread::spawn(move || for _ in lines {});
-        Process { child, base: format!("http://{addr}/api/v1") }
-    }
-
-    fn worker_prefix(&self) -> String {
-        format!("pid{}-", self.child.id())
-    }
-}
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn api_and_two_workers_survive_a_sigkilled_worker() {
@@ -82,7 +35,8 @@ async fn api_and_two_workers_survive_a_sigkilled_worker() {
         vec!["time.end_s=0.06".to_string(), "output.snapshot_interval_s=0.01".to_string()]
     };
     let mut ids = Vec::new();
-    for _ in 0..10 {
+    let mut watcher = None;
+    for n in 0..10 {
         let mut request = client
             .post(format!("{}/jobs", api.base))
             .bearer_auth(&token)
@@ -93,7 +47,13 @@ async fn api_and_two_workers_survive_a_sigkilled_worker() {
         }
         let response = request.send().await.unwrap();
         assert_eq!(response.status(), 201);
-        ids.push(response.json::<JobView>().await.unwrap().id);
+        let id = response.json::<JobView>().await.unwrap().id;
+        if n == 9 {
+            // Watched through the API process, which runs no job: the live view crosses processes.
+            let url = format!("{}/jobs/{id}/stream?token={token}", api.base.replace("http://", "ws://"));
+            watcher = Some(tokio::spawn(watch(url, Duration::from_secs(240))));
+        }
+        ids.push(id);
     }
     let job = |id: String| {
         let client = client.clone();
@@ -170,4 +130,14 @@ async fn api_and_two_workers_survive_a_sigkilled_worker() {
         }
     }
     assert_eq!(workers.len(), 2, "jobs succeeded on both workers: {workers:?}");
+    let seen = watcher.unwrap().await.unwrap();
+    assert_eq!(seen.final_job.as_ref().map(|j| j.state), Some(JobState::Succeeded), "{:?}", seen.messages);
+    let running = seen
+        .messages
+        .iter()
+        .filter(|m| matches!(m, StreamMessage::Progress { progress } if progress.fraction < 1.0))
+        .count();
+    assert!(running >= 1, "progress of the running job reached the API process's websocket: {:?}", seen.messages);
+    assert!(seen.frames >= 1, "snapshot frames reached the API process's websocket");
+    assert!(seen.frames_before_final >= 1, "frames arrived while the job ran");
 }

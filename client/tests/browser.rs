@@ -6,7 +6,7 @@
 mod common;
 
 use common::webdriver::{Browser, browser_binaries};
-use common::{TempDir, TestServer};
+use common::{ApiAndWorker, TempDir, TestServer};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -58,8 +58,8 @@ async fn submit_from_page(browser: &Browser, base: &str, overrides: &str) -> Str
     hash.as_str().unwrap().trim_start_matches("#/jobs/").to_string()
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn dashboard_in_headless_chromium() {
+/// The browser binaries, or `None` after a loud SKIPPED (a panic under CI).
+fn binaries() -> Option<(PathBuf, PathBuf)> {
     let Some((chromium, driver)) = browser_binaries() else {
         if std::env::var_os("CI").is_some() {
             panic!("chromium / chromedriver not installed under CI (apt-get install chromium chromium-driver)");
@@ -70,8 +70,73 @@ async fn dashboard_in_headless_chromium() {
             "\n*** SKIPPED: browser test: /usr/bin/chromium or /usr/bin/chromedriver missing \
              (apt-get install chromium chromium-driver) ***\n"
         );
-        return;
+        return None;
     };
+    Some((chromium, driver))
+}
+
+/// The job page of a dashboard served by an `--role api` service, the job run by a
+/// separate worker service: live progress and particles arrive through the API service.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_live_through_an_api_process() {
+    let Some((chromium, driver)) = binaries() else { return };
+    let Some(pair) = ApiAndWorker::start().await else { return };
+    let base = pair.api.base.clone();
+    let client = reqwest::Client::new();
+    let mut request = client
+        .post(format!("{base}/api/v1/jobs"))
+        .header("content-type", "application/toml")
+        .body(std::fs::read_to_string(common::SCENE).unwrap());
+    for o in ["time.end_s=5", "numerics.particle_spacing_m=0.005", "output.snapshot_interval_s=5"] {
+        request = request.header("x-grainflow-override", o);
+    }
+    let job: serde_json::Value = request.send().await.unwrap().json().await.unwrap();
+    let id = job["id"].as_str().unwrap().to_string();
+    let downloads = TempDir::new("browser-downloads-api");
+    let browser = Browser::start(&chromium, &driver, downloads.path()).await;
+    browser.goto(&format!("{base}/#/jobs/{id}")).await;
+    browser
+        .wait_until(
+            "return document.querySelector('#job-state [data-state=running]') !== null",
+            Duration::from_secs(60),
+            "the job to run",
+        )
+        .await;
+    // Progress messages (only they carry steps/s) and live particles (no stored snapshot
+    // exists before the end) through the API service.
+    browser
+        .wait_until(
+            "return document.getElementById('job-progress').innerText.includes('steps/s')",
+            Duration::from_secs(30),
+            "live progress",
+        )
+        .await;
+    browser
+        .wait_until(
+            &format!(
+                "return ((() => {{ {PAINTED} }})()) > 50 && \
+                 !document.getElementById('frame-time').innerText.includes('stored snapshot')"
+            ),
+            Duration::from_secs(30),
+            "live particles",
+        )
+        .await;
+    browser.screenshot(&screenshots().join("job-live-api-process.png")).await;
+    browser.click(&browser.find("#cancel-button").await).await;
+    browser
+        .wait_until(
+            "return document.querySelector('#job-state [data-state=cancelled]') !== null",
+            Duration::from_secs(60),
+            "the job to be cancelled",
+        )
+        .await;
+    browser.quit().await;
+    drop(pair);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_in_headless_chromium() {
+    let Some((chromium, driver)) = binaries() else { return };
     let server = TestServer::start().await;
     let base = server.base.clone();
     let downloads = TempDir::new("browser-downloads");

@@ -46,7 +46,8 @@ impl Drop for TempDir {
 pub struct TestServer {
     pub service: Option<Service>,
     pub base: String,
-    pub data: TempDir,
+    /// The data directory, when this server owns it.
+    pub data: Option<TempDir>,
 }
 
 impl TestServer {
@@ -57,8 +58,15 @@ impl TestServer {
     /// Like [`TestServer::start`], with the configuration changed by `change` first.
     pub async fn start_with(change: impl FnOnce(&mut Config)) -> TestServer {
         let data = TempDir::new("cli-server");
-        let mut config = Config::with_data_dir(data.path());
-        config.database_url = Some(format!("sqlite://{}", data.path().join("grainflow.db").display()));
+        let mut server = Self::start_in(data.path(), change).await;
+        server.data = Some(data);
+        server
+    }
+
+    /// A service on the data directory `dir` (which the caller keeps).
+    pub async fn start_in(dir: &Path, change: impl FnOnce(&mut Config)) -> TestServer {
+        let mut config = Config::with_data_dir(dir);
+        config.database_url = Some(format!("sqlite://{}", dir.join("grainflow.db").display()));
         config.heartbeat_ms = 200;
         config.sweep_ms = 200;
         config.frame_interval_ms = 100;
@@ -66,7 +74,7 @@ impl TestServer {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let service = grainflow_server::start(config, listener).await.expect("start service");
         let base = format!("http://{}", service.addr);
-        TestServer { service: Some(service), base, data }
+        TestServer { service: Some(service), base, data: None }
     }
 
     pub async fn stop(&mut self) {
@@ -121,3 +129,96 @@ pub async fn grainflow_with(server: &str, args: &[&str], env: &[(&str, &str)]) -
 }
 
 pub mod webdriver;
+
+/// A fresh PostgreSQL database on 127.0.0.1:5432 (user `postgres`, or
+/// `GRAINFLOW_TEST_PG_URL`), dropped on drop; `None` after a loud SKIPPED where PostgreSQL
+/// is unreachable, a panic under `CI`.
+pub struct PgDb {
+    pub url: String,
+    admin: String,
+    name: String,
+}
+
+impl PgDb {
+    pub async fn new() -> Option<PgDb> {
+        use sqlx::Connection;
+        let admin = std::env::var("GRAINFLOW_TEST_PG_URL")
+            .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/test".to_string());
+        let mut conn = match tokio::time::timeout(Duration::from_secs(5), sqlx::PgConnection::connect(&admin)).await {
+            Ok(Ok(conn)) => conn,
+            other => {
+                let why = match other {
+                    Ok(Err(e)) => e.to_string(),
+                    Err(_) => "timed out".to_string(),
+                    Ok(Ok(_)) => unreachable!(),
+                };
+                if std::env::var_os("CI").is_some() {
+                    panic!("PostgreSQL not reachable at {admin} under CI: {why}");
+                }
+                use std::io::Write;
+                let _ = writeln!(std::io::stderr(), "\n*** SKIPPED: PostgreSQL not reachable at {admin}: {why} ***\n");
+                return None;
+            }
+        };
+        let name = format!("grainflow_cli_test_{}", std::process::id());
+        let _ = sqlx::query(sqlx::AssertSqlSafe(format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)")))
+            .execute(&mut conn)
+            .await;
+        sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
+            .execute(&mut conn)
+            .await
+            .expect("create database");
+        let _ = conn.close().await;
+        let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
+        Some(PgDb { url: format!("{base}/{name}"), admin, name })
+    }
+}
+
+impl Drop for PgDb {
+    fn drop(&mut self) {
+        let (admin, name) = (self.admin.clone(), self.name.clone());
+        let _ = std::thread::spawn(move || {
+            let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+            rt.block_on(async move {
+                use sqlx::Connection;
+                if let Ok(mut conn) = sqlx::PgConnection::connect(&admin).await {
+                    let _ = sqlx::query(sqlx::AssertSqlSafe(format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)")))
+                        .execute(&mut conn)
+                        .await;
+                }
+            });
+        })
+        .join();
+    }
+}
+
+/// An API service and a worker service on one PostgreSQL database and data directory:
+/// what a lab runs as separate processes (here in one, sharing nothing but those two).
+pub struct ApiAndWorker {
+    pub api: TestServer,
+    pub worker: TestServer,
+    pub db: PgDb,
+}
+
+impl ApiAndWorker {
+    pub async fn start() -> Option<ApiAndWorker> {
+        let db = PgDb::new().await?;
+        let data = TempDir::new("cli-api-worker");
+        let url = db.url.clone();
+        let dir = data.path().to_path_buf();
+        let api = TestServer::start_in(&dir, |c| {
+            c.database_url = Some(url.clone());
+            c.role = grainflow_server::config::Role::Api;
+        })
+        .await;
+        let worker = TestServer::start_in(&dir, |c| {
+            c.database_url = Some(url.clone());
+            c.role = grainflow_server::config::Role::Worker;
+        })
+        .await;
+        // The directory lives as long as the API server's.
+        let mut api = api;
+        api.data = Some(data);
+        Some(ApiAndWorker { api, worker, db })
+    }
+}

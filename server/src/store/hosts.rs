@@ -2,15 +2,6 @@
 
 use super::{JobRow, Store};
 
-macro_rules! on_pool {
-    ($store:expr, $pool:ident => $body:expr) => {
-        match $store {
-            Store::Sqlite($pool) => $body,
-            Store::Postgres($pool) => $body,
-        }
-    };
-}
-
 /// Takes one submission from a bucket in one statement (so every API process shares it):
 /// refill by the time since the last update, at most `$2` (burst), then take one if at
 /// least one is there. `LEAST`/`GREATEST` are `MIN`/`MAX` on SQLite.

@@ -20,7 +20,7 @@ pub(super) async fn claim(
     lease_expires_ms: i64,
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
-    let sql = super::lab::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
+    let sql = super::quotas::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
     // One claim at a time across every worker process: the running counts the claim reads
     // are then those of every earlier claim, so two workers cannot both start the last job
     // a user's running-jobs quota allows. The lock ends with the transaction.

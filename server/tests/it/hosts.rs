@@ -5,7 +5,7 @@ use crate::on_both_backends;
 use grainflow_api::{JobState, JobView, StreamMessage};
 use grainflow_server::Store;
 use grainflow_server::config::Role;
-use grainflow_server::store::lab::UserRow;
+use grainflow_server::store::users::UserRow;
 use std::time::{Duration, Instant};
 
 /// Overrides for a job whose only frames are the initial and the final state: no

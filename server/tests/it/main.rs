@@ -2,13 +2,17 @@
 //! and uses a fresh database (an SQLite file in a temporary directory, or a PostgreSQL
 //! database created and dropped by the test).
 
+mod as_user;
+mod auth;
 mod common;
 mod concurrency;
 mod hosts;
-mod lab;
 mod lifecycle;
+mod quotas;
 mod recovery;
 mod results;
+mod reuse;
 mod slurm;
 mod submit;
+mod sweeps;
 mod workers;

@@ -9,7 +9,7 @@
 use crate::state::AppState;
 use crate::store::{JobRow, Outcome};
 use crate::time::now_ms;
-use crate::worker::{append_log, clear_except_log, failure, finish, job_dir, progress_of};
+use crate::worker::{append_log, attempt_dir, discard_attempt, failure, finish, job_dir, progress_of};
 use grainflow_api::live::LiveReader;
 use grainflow_api::{JobProgress, JobState, StreamProgress};
 use grainflow_solver::output::manifest::{Manifest, RunStatus};
@@ -208,7 +208,8 @@ pub fn time_limit_from(predicted_s: f64, margin: f64, min_minutes: u64) -> u64 {
 /// Runs a claimed job as a Slurm batch job and tracks it to its end.
 pub async fn run_job(state: &AppState, job: JobRow, token: String) {
     let id = job.id.clone();
-    let out_dir = job_dir(state, &id);
+    // The run writes into the attempt's own directory; `finish` publishes it (worker.rs).
+    let out_dir = attempt_dir(state, &id, &token);
     let slurm_dir = state.config.slurm_dir(&id);
     let live_dir = state.config.live_dir(&id);
     state.hub.notify_state(&id, JobState::Running);
@@ -226,7 +227,7 @@ pub async fn run_job(state: &AppState, job: JobRow, token: String) {
     let (prepare_out, prepare_live, scene_json) = (out_dir.clone(), live_dir.clone(), job.scene_json.clone());
     let (prepare_scene, prepare_script, prepare_slurm) = (scene_path.clone(), script_path.clone(), slurm_dir.clone());
     let prepared = tokio::task::spawn_blocking(move || -> std::io::Result<()> {
-        clear_except_log(&prepare_out)?;
+        std::fs::create_dir_all(&prepare_out)?;
         crate::worker::clear_live(&prepare_live);
         std::fs::create_dir_all(&prepare_live)?;
         std::fs::create_dir_all(&prepare_slurm)?;
@@ -236,10 +237,10 @@ pub async fn run_job(state: &AppState, job: JobRow, token: String) {
     .await
     .unwrap_or_else(|e| Err(std::io::Error::other(e)));
     if let Err(e) = prepared {
-        finish(state, &id, &token, failure(format!("cannot prepare the Slurm job's files: {e}"))).await;
+        finish(state, &id, &token, failure(format!("cannot prepare the Slurm job's files: {e}")), false).await;
         return;
     }
-    if !matches!(state.store.set_result_dir(&id, &token, &out_dir.display().to_string()).await, Ok(true))
+    if !matches!(state.store.set_result_dir(&id, &token, &job_dir(state, &id).display().to_string()).await, Ok(true))
         || !matches!(state.store.set_slurm_job_id(&id, &token, "submitting").await, Ok(true))
     {
         tracing::warn!(job = %id, "lease lost before sbatch");
@@ -322,7 +323,7 @@ pub async fn adopt(state: &AppState, job: JobRow, worker: &str) {
     if !state.store.set_slurm_job_id(&id, &token, &slurm_id).await.unwrap_or(false) {
         return;
     }
-    append_log(&job_dir(state, &id), &format!("worker {worker} took over Slurm job {slurm_id}"));
+    append_log(&attempt_dir(state, &id, &token), &format!("worker {worker} took over Slurm job {slurm_id}"));
     track(state, &job, &token, &slurm_id).await;
 }
 
@@ -347,7 +348,9 @@ async fn track(state: &AppState, job: &JobRow, token: &str, slurm_id: &str) {
             Ok(Some(JobState::Cancelling)) if !cancel_requested => {
                 cancel_requested = true;
                 match command("scancel", &[slurm_id.to_string()]).await {
-                    Ok((true, _, _)) => append_log(&job_dir(state, &id), &format!("scancel {slurm_id} (cancelled)")),
+                    Ok((true, _, _)) => {
+                        append_log(&attempt_dir(state, &id, token), &format!("scancel {slurm_id} (cancelled)"))
+                    }
                     Ok((false, _, err)) => tracing::warn!(job = %id, "scancel {slurm_id}: {err}"),
                     Err(e) => tracing::warn!(job = %id, "scancel {slurm_id}: {e}"),
                 }
@@ -377,7 +380,8 @@ async fn track(state: &AppState, job: &JobRow, token: &str, slurm_id: &str) {
             return;
         }
     };
-    let manifest_path = job_dir(state, &id).join("manifest.json");
+    let own = attempt_dir(state, &id, token);
+    let manifest_path = own.join("manifest.json");
     let manifest = tokio::task::spawn_blocking(move || {
         let text = std::fs::read_to_string(manifest_path).ok()?;
         serde_json::from_str::<Manifest>(&text).ok()
@@ -389,7 +393,7 @@ async fn track(state: &AppState, job: &JobRow, token: &str, slurm_id: &str) {
         last = Some(p);
     }
     let decision = decide(&ended, manifest.as_ref().map(|m| (m.status, m.message.clone())), cancel_requested);
-    append_log(&job_dir(state, &id), &format!("Slurm job {slurm_id} ended: {ended:?} -> {decision:?}"));
+    append_log(&own, &format!("Slurm job {slurm_id} ended: {ended:?} -> {decision:?}"));
     let mut diagnosis = None;
     if let Some(m) = &manifest {
         diagnosis = m.diagnosis.as_ref().and_then(|d| serde_json::to_string(d).ok());
@@ -405,24 +409,27 @@ async fn apply(
     last: Option<(JobProgress, Option<String>)>,
 ) {
     let id = &job.id;
+    let own = attempt_dir(state, id, token);
     let (progress, diagnosis_json) = last.unwrap_or_default();
     match decision {
         Decision::Finish { state: job_state, error } => {
             let outcome = Outcome { state: job_state, error, diagnosis_json, result_bytes: None, progress };
-            append_log(&job_dir(state, id), &format!("attempt {} finished: {}", job.attempts, outcome.state));
-            finish(state, id, token, outcome).await;
+            append_log(&own, &format!("attempt {} finished: {}", job.attempts, outcome.state));
+            finish(state, id, token, outcome, true).await;
         }
         Decision::Retry { outcome, counted, why } => {
             let attempts_left = !counted || job.attempts < job.max_attempts;
             if !attempts_left {
                 let message = format!("{why}; the job is out of attempts ({} of {})", job.attempts, job.max_attempts);
-                append_log(&job_dir(state, id), &format!("attempt {} finished: failed ({message})", job.attempts));
-                finish(state, id, token, failure(message)).await;
+                append_log(&own, &format!("attempt {} finished: failed ({message})", job.attempts));
+                finish(state, id, token, failure(message), true).await;
                 return;
             }
             match state.store.requeue_attempt(id, token, outcome, counted, now_ms()).await {
                 Ok(true) => {
-                    append_log(&job_dir(state, id), &format!("attempt {} {outcome}: {why}; re-queued", job.attempts));
+                    append_log(&own, &format!("attempt {} {outcome}: {why}; re-queued", job.attempts));
+                    // Its log stays for the attempt that publishes; its other files go.
+                    let _ = tokio::task::spawn_blocking(move || discard_attempt(&own, false)).await;
                     tracing::warn!(job = %id, "{why}; re-queued");
                     state.hub.notify_state(id, JobState::Queued);
                     state.wake.notify_waiters();

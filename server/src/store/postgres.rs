@@ -1,6 +1,6 @@
 //! PostgreSQL backend: a pool, and the claim as one `UPDATE … RETURNING` over a
 //! `FOR UPDATE SKIP LOCKED` sub-select so concurrent workers never take the same job,
-//! serialised by an advisory lock so per-user running quotas hold across processes.
+//! serialised by an advisory lock so that running-jobs quotas hold under concurrency.
 
 use super::JobRow;
 use sqlx::PgPool;
@@ -21,12 +21,11 @@ pub(super) async fn claim(
     default_max_running: i64,
 ) -> Result<Option<JobRow>, sqlx::Error> {
     let sql = super::quotas::claim_sql(" FOR UPDATE OF j SKIP LOCKED");
-    // One claim at a time across every worker process: the running counts the claim reads
-    // are then those of every earlier claim, so two workers cannot both start the last job
-    // a user's running-jobs quota allows. The lock ends with the transaction.
+    // Claims take turns: the running counts the statement reads must include every
+    // claim committed before it, or two workers could both take an owner's last slot.
     let mut tx = pool.begin().await?;
-    sqlx::query("SELECT pg_advisory_xact_lock($1)").bind(CLAIM_LOCK).execute(&mut *tx).await?;
-    let row = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
+    sqlx::query("SELECT pg_advisory_xact_lock(hashtext('grainflow-claim'))").execute(&mut *tx).await?;
+    let claimed = sqlx::query_as::<_, JobRow>(sqlx::AssertSqlSafe(sql))
         .bind(lease_token)
         .bind(lease_expires_ms)
         .bind(worker)
@@ -35,8 +34,5 @@ pub(super) async fn claim(
         .fetch_optional(&mut *tx)
         .await?;
     tx.commit().await?;
-    Ok(row)
+    Ok(claimed)
 }
-
-/// The advisory lock key of the claim ("grainflow claim").
-const CLAIM_LOCK: i64 = 0x6772_6169_6e66_6c6f;

@@ -1,6 +1,6 @@
 # grainflow-server: multi-stage build. Build from the repository root:
 #   docker build -f docker/Dockerfile -t grainflow-server .
-FROM rust:1.85-bookworm AS build
+FROM rust:1.94-bookworm AS build
 WORKDIR /src
 COPY . .
 RUN cargo build --release --locked -p grainflow-server -p grainflow-client \

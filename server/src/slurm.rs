@@ -116,6 +116,14 @@ pub fn decide(slurm: &SlurmState, manifest: Option<(RunStatus, String)>, cancel_
         return finish(JobState::Cancelled, Some("cancelled (scancel)".to_string()));
     }
     let retry = |outcome, why: String| Decision::Retry { outcome, counted: true, why };
+    // A manifest is the solver's own verdict, whatever happened after it was written (or
+    // whether Slurm still remembers the job): a tripped guard fails the job (no retry, as
+    // for a local run).
+    match &manifest {
+        Some((RunStatus::Succeeded, _)) => return finish(JobState::Succeeded, None),
+        Some((RunStatus::Failed, message)) => return finish(JobState::Failed, Some(message.clone())),
+        _ => {}
+    }
     let (state, exit_code) = match slurm {
         SlurmState::Done { state, exit_code } => (state.as_str(), *exit_code),
         SlurmState::Active(_) => unreachable!("decide is called for finished Slurm jobs"),
@@ -123,10 +131,6 @@ pub fn decide(slurm: &SlurmState, manifest: Option<(RunStatus, String)>, cancel_
     };
     let code = exit_code.map_or_else(String::new, |c| format!(", exit code {c}"));
     match (state, manifest) {
-        // A manifest is the solver's own verdict, whatever happened after it was written: a
-        // tripped guard fails the job (no retry, as for a local run).
-        (_, Some((RunStatus::Succeeded, _))) => finish(JobState::Succeeded, None),
-        (_, Some((RunStatus::Failed, message))) => finish(JobState::Failed, Some(message)),
         ("TIMEOUT", _) => finish(
             JobState::Failed,
             Some("the Slurm job hit its time limit (raise --slurm-time-margin or --slurm-time-minutes)".to_string()),
@@ -138,9 +142,7 @@ pub fn decide(slurm: &SlurmState, manifest: Option<(RunStatus, String)>, cancel_
         }
         ("NODE_FAIL" | "BOOT_FAIL", _) => retry("node_failure", format!("the Slurm job's node failed ({state})")),
         ("CANCELLED", _) => retry("killed", "the Slurm job was cancelled outside grainflow".to_string()),
-        (_, Some((RunStatus::Cancelled, _))) => {
-            retry("killed", format!("the run was stopped by a signal (Slurm state {state}{code})"))
-        }
+        (_, Some(_)) => retry("killed", format!("the run was stopped by a signal (Slurm state {state}{code})")),
         (_, None) => retry("failed", format!("the Slurm job ended {state}{code} without writing a manifest")),
     }
 }
@@ -496,6 +498,11 @@ mod tests {
             Decision::Finish { state: JobState::Cancelled, .. }
         ));
         assert!(matches!(decide(&SlurmState::Unknown, None, false), Decision::Retry { outcome: "lost", .. }));
+        assert_eq!(
+            decide(&SlurmState::Unknown, ok, false),
+            Decision::Finish { state: JobState::Succeeded, error: None },
+            "a finished run whose Slurm record is gone still counts"
+        );
     }
 
     #[test]

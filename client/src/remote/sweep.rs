@@ -121,8 +121,26 @@ async fn submit_and_wait(server: &Server, args: &SweepArgs<'_>) -> Result<SweepV
     Ok(view)
 }
 
+/// A 422 as compiler-style issues: a sweep's details list the points, each with its
+/// `errors`; an issue every point shares (the base scene's) is printed once.
 fn invalid(scene: &Path, body: ErrorBody) -> CliError {
-    let issues = body.validation_issues();
+    let mut issues = body.validation_issues();
+    if issues.is_empty()
+        && body.error.code == "invalid_scene"
+        && let Some(points) = body.error.details.as_array()
+    {
+        for point in points {
+            let errors = point.get("errors").cloned().unwrap_or_default();
+            for issue in serde_json::from_value::<Vec<grainflow_api::ValidationIssue>>(errors).unwrap_or_default() {
+                let same = |i: &grainflow_api::ValidationIssue| {
+                    (i.line, i.column, &i.path, &i.message) == (issue.line, issue.column, &issue.path, &issue.message)
+                };
+                if !issues.iter().any(same) {
+                    issues.push(issue);
+                }
+            }
+        }
+    }
     if issues.is_empty() {
         return CliError::Api { status: 422, body };
     }

@@ -230,6 +230,8 @@ pub struct Watched {
     pub frames_before_final: usize,
     /// Steps of the frames, in order.
     pub frame_steps: Vec<u64>,
+    /// When each progress message arrived (Unix ms) and its solver wall time.
+    pub progress_at: Vec<(i64, f64)>,
     pub final_job: Option<JobView>,
 }
 
@@ -246,6 +248,10 @@ pub async fn watch(url: String, timeout: Duration) -> Watched {
         match message {
             Message::Text(text) => {
                 let parsed: StreamMessage = serde_json::from_str(&text).expect("stream message");
+                if let StreamMessage::Progress { progress } = &parsed {
+                    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap();
+                    seen.progress_at.push((now.as_millis() as i64, progress.wall_s));
+                }
                 if let StreamMessage::Final { job } = &parsed {
                     seen.final_job = Some(job.clone());
                 }

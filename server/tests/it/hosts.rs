@@ -84,6 +84,19 @@ async fn live_view_through_an_api_process() {
     assert!(progress.windows(2).all(|w| w[0] <= w[1]), "progress only moves forward: {progress:?}");
     assert!(seen.frames_before_final >= 2, "the initial frame and live ones: {:?}", seen.frame_steps);
     assert_eq!(seen.frame_steps[0], 0, "the initial state first: {:?}", seen.frame_steps);
+    // How far behind the solver: arrival minus (claim time + solver wall time), an upper
+    // bound (the solver starts after the claim). Printed, and held to the issue's ~1 s.
+    let started = api.service.as_ref().unwrap().state.store.get(&job.id).await.unwrap().unwrap().started_at_ms.unwrap();
+    let mut lags: Vec<i64> =
+        seen.progress_at.iter().map(|(at, wall_s)| at - started - (wall_s * 1000.0) as i64).collect();
+    lags.sort();
+    let median = lags[lags.len() / 2];
+    eprintln!(
+        "live lag through the API service, ms (upper bound): median {median}, max {:?}, n {}",
+        lags.last(),
+        lags.len()
+    );
+    assert!(median <= 1000, "progress reaches the API service at most about 1 s behind: {lags:?}");
     worker.stop().await;
     api.stop().await;
 }

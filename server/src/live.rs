@@ -40,7 +40,15 @@ async fn relay(state: &AppState, id: &str, channel: &Arc<JobChannel>) {
         // Watchers hold receivers of the progress cell; the hub drops the channel when the job ends.
         let watched = channel.progress.receiver_count() > 0 || channel.frame.receiver_count() > 0;
         let current = state.hub.get(id).is_some_and(|c| Arc::ptr_eq(&c, channel));
-        if !watched || !current || state.is_shutting_down() {
+        if !current {
+            // The job has ended: its live directory (at least our `watched` mark) goes.
+            let ended = matches!(state.store.get(id).await, Ok(Some(row)) if row.job_state().is_terminal());
+            if ended {
+                let _ = tokio::task::spawn_blocking(move || std::fs::remove_dir_all(dir)).await;
+            }
+            return;
+        }
+        if !watched || state.is_shutting_down() {
             return;
         }
         // A job running in this process fills the cells itself.

@@ -72,6 +72,17 @@ fn layer_at_rest_is_hydrostatic_to_the_surface_with_the_free_surface_treatments(
     }
 }
 
+/// The surface points (p = 0 half a spacing above the outer layer) leave the layer at rest
+/// exact too: its linear pressure is 0 at the surface. Same reference and tolerances.
+#[test]
+fn surface_points_keep_the_layer_at_rest_hydrostatic() {
+    let mut extra = TREATMENTS.to_vec();
+    extra.extend(["numerics.surface_points=true", "physics.noise_control=\"none\""]);
+    let (material, bed, rise) = hydrostatic_errors(layer_at_rest(0.0029, &extra));
+    println!("surface points: pressure error {material:.4}, bed {bed:.4}, top rise {rise:.3} l");
+    assert!(material < 0.02 && bed < 0.01 && rise.abs() < 0.25, "{material:.4} {bed:.4} {rise:.3}");
+}
+
 /// The paper's scheme (kernel-sum density, p = 0 on the free surface) at the same layer:
 /// its surface layers carry no pressure, so the same check fails by far. This pins what
 /// the treatments change (docs/accuracy.md shows the two side by side).
@@ -83,4 +94,16 @@ fn papers_scheme_leaves_the_surface_layers_without_pressure() {
     ));
     println!("paper's scheme: worst pressure error {material:.3}");
     assert!(material > 0.5, "the paper's scheme was expected to zero the surface pressure, worst error {material:.3}");
+}
+
+/// The shipped water dam-break runs to its end (0.6 s): the splash off the far wall used
+/// to throw a particle out of the tank at 0.461 s. Reference: the guards (left domain,
+/// speed below 1 Mach at c0 = 31 m/s); the front is checked against Koshizuka & Oka's
+/// experiment in tests/physics.rs.
+#[test]
+fn shipped_water_dam_break_stays_in_its_tank_to_the_end() {
+    let scene = load("water_dam_break.toml", &["output.snapshot_interval_s=0"]);
+    let (m, _) = common::run_scene(&scene, "water-to-the-end", 2);
+    println!("max speed {} m/s, max |n/n0 - 1| {}", m.accuracy.max_speed_m_s, m.accuracy.max_density_deviation);
+    assert_eq!(m.status, grainflow_solver::output::manifest::RunStatus::Succeeded, "{}", m.message);
 }

@@ -7,6 +7,7 @@ pub mod cases;
 pub mod error;
 pub mod frame;
 pub mod job;
+pub mod live;
 pub mod stream;
 pub mod sweeps;
 pub mod users;

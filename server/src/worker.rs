@@ -8,6 +8,7 @@ use crate::state::AppState;
 use crate::store::{JobRow, Outcome, Publish};
 use crate::time::now_ms;
 use axum::body::Bytes;
+use grainflow_api::live::LiveWriter;
 use grainflow_api::{FrameView, JobProgress, JobState, StreamProgress, encode_frame};
 use grainflow_solver::output::manifest::RunStatus;
 use grainflow_solver::run::{CancelFlag, Frame, Progress, RunObserver, RunOptions, run};
@@ -43,6 +44,20 @@ async fn worker_loop(state: AppState, name: String) {
         if state.is_shutting_down() {
             break;
         }
+        let slurm = state.config.executor == crate::config::Executor::Slurm;
+        if slurm {
+            // First the Slurm jobs a stopped worker left behind (a restart finds its own).
+            let lease_end = now_ms() + state.config.lease_ms as i64;
+            match state.store.adopt_slurm_job(&name, lease_end, now_ms()).await {
+                Ok(Some(job)) => {
+                    tracing::info!(job = %job.id, worker = %name, "adopted a running Slurm job");
+                    crate::slurm::adopt(&state, job, &name).await;
+                    continue;
+                }
+                Ok(None) => {}
+                Err(e) => tracing::warn!(worker = %name, "adopt failed: {e}"),
+            }
+        }
         let token = uuid::Uuid::new_v4().to_string();
         let now = now_ms();
         let lease_end = now + state.config.lease_ms as i64;
@@ -52,7 +67,11 @@ async fn worker_loop(state: AppState, name: String) {
                 if let Err(e) = state.store.attempt_started(&job, &token, now).await {
                     tracing::warn!(job = %job.id, "cannot record the attempt: {e}");
                 }
-                run_job(&state, job, token).await;
+                if slurm {
+                    crate::slurm::run_job(&state, job, token).await;
+                } else {
+                    run_job(&state, job, token).await;
+                }
                 continue;
             }
             Ok(None) => {}
@@ -105,11 +124,14 @@ async fn sweeper_loop(state: AppState) {
 struct JobObserver {
     channel: Arc<JobChannel>,
     log: Option<std::fs::File>,
+    /// The live files other processes relay (`grainflow_api::live`).
+    live: Option<LiveWriter>,
+    frames: u64,
 }
 
 impl RunObserver for JobObserver {
     fn progress(&mut self, p: &Progress) {
-        self.channel.progress.send_replace(Some(StreamProgress {
+        let progress = StreamProgress {
             time_s: p.time_s,
             end_time_s: p.end_time_s,
             step: p.step,
@@ -119,16 +141,27 @@ impl RunObserver for JobObserver {
             eta_s: p.eta_s,
             dt_s: p.dt_s,
             max_speed_m_s: p.max_speed_m_s,
-        }));
+        };
+        if let Some(live) = &self.live {
+            live.progress(&progress);
+        }
+        self.channel.progress.send_replace(Some(progress));
     }
 
     fn frame(&mut self, f: &Frame) {
-        if self.channel.frame.receiver_count() == 0 {
+        // The first frame (the initial state) always, so a watcher has it at once; later
+        // ones only while someone watches, here or through another process.
+        let remote = self.live.as_ref().is_some_and(LiveWriter::watched);
+        if self.frames > 0 && self.channel.frame.receiver_count() == 0 && !remote {
             return;
         }
         let view =
             FrameView { time_s: f.time_s, step: f.step, positions: &f.positions, kinds: &f.kinds, fields: &f.fields };
         if let Ok(bytes) = encode_frame(view) {
+            self.frames += 1;
+            if let Some(live) = &self.live {
+                live.frame(bytes.clone());
+            }
             self.channel.frame.send_replace(Some(Bytes::from(bytes)));
         }
     }
@@ -140,7 +173,7 @@ impl RunObserver for JobObserver {
     }
 }
 
-fn append_log(dir: &Path, line: &str) {
+pub(crate) fn append_log(dir: &Path, line: &str) {
     if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(dir.join("log.txt")) {
         let _ = writeln!(f, "[{}] {line}", crate::time::rfc3339(now_ms()));
     }
@@ -173,7 +206,7 @@ pub fn attempts_of(state: &AppState, id: &str) -> PathBuf {
 }
 
 /// Removes a lost attempt's files: all of them, or all but `log.txt`.
-fn discard_attempt(dir: &Path, everything: bool) -> std::io::Result<()> {
+pub(crate) fn discard_attempt(dir: &Path, everything: bool) -> std::io::Result<()> {
     if everything {
         return std::fs::remove_dir_all(dir);
     }
@@ -279,10 +312,18 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
         write_snapshots: true,
     };
     let log = std::fs::OpenOptions::new().create(true).append(true).open(out_dir.join("log.txt")).ok();
-    let mut observer = JobObserver { channel: channel.clone(), log };
+    let live = start_live(state, &id).await;
+    let mut observer = JobObserver { channel: channel.clone(), log, live, frames: 0 };
     let run_dir = out_dir.clone();
     let run_cancel = cancel.clone();
-    let result = tokio::task::spawn_blocking(move || run(&scene, &run_dir, &options, &run_cancel, &mut observer)).await;
+    let result = tokio::task::spawn_blocking(move || {
+        let result = run(&scene, &run_dir, &options, &run_cancel, &mut observer);
+        if let Some(live) = observer.live.take() {
+            live.close();
+        }
+        result
+    })
+    .await;
     heartbeat.abort();
     state.running.lock().expect("running lock").remove(&id);
 
@@ -344,11 +385,11 @@ async fn run_job(state: &AppState, job: JobRow, token: String) {
     finish(state, &id, &token, outcome, true).await;
 }
 
-fn progress_of(p: StreamProgress) -> JobProgress {
+pub(crate) fn progress_of(p: StreamProgress) -> JobProgress {
     JobProgress { time_s: p.time_s, step: p.step, fraction: p.fraction }
 }
 
-fn failure(message: String) -> Outcome {
+pub(crate) fn failure(message: String) -> Outcome {
     Outcome {
         state: JobState::Failed,
         error: Some(message),
@@ -358,10 +399,43 @@ fn failure(message: String) -> Outcome {
     }
 }
 
+/// A fresh live directory for an attempt (progress and frame of an earlier attempt
+/// removed; a watcher's `watched` mark kept) and its writer; `None` (logged) if the data
+/// directory refuses it: the run goes on without.
+pub async fn start_live(state: &AppState, id: &str) -> Option<LiveWriter> {
+    let dir = state.config.live_dir(id);
+    let result = tokio::task::spawn_blocking(move || {
+        clear_live(&dir);
+        LiveWriter::start(&dir)
+    })
+    .await;
+    match result {
+        Ok(Ok(writer)) => Some(writer),
+        Ok(Err(e)) => {
+            tracing::warn!(job = %id, "no live files: {e}");
+            None
+        }
+        Err(_) => None,
+    }
+}
+
+/// Removes the progress and frame files of a live directory.
+pub(crate) fn clear_live(dir: &Path) {
+    for name in [grainflow_api::live::PROGRESS_FILE, grainflow_api::live::FRAME_FILE] {
+        let _ = std::fs::remove_file(dir.join(name));
+    }
+}
+
+/// Removes a finished job's live directory.
+pub async fn remove_live(state: &AppState, id: &str) {
+    let dir = state.config.live_dir(id);
+    let _ = tokio::task::spawn_blocking(move || std::fs::remove_dir_all(dir)).await;
+}
+
 /// Writes the outcome under the lease; with `publish`, the attempt's directory (its log
 /// preceded by the earlier attempts') becomes the job's result directory by a rename made
 /// while the store holds the job's row with this attempt's lease.
-async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome, publish: bool) {
+pub(crate) async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome, publish: bool) {
     let own = attempt_dir(state, id, token);
     let attempts = attempts_of(state, id);
     let measured = own.clone();
@@ -387,6 +461,7 @@ async fn finish(state: &AppState, id: &str, token: &str, mut outcome: Outcome, p
             state.hub.finish(id, outcome.state);
             let attempts = attempts_of(state, id);
             let _ = tokio::task::spawn_blocking(move || std::fs::remove_dir_all(attempts)).await;
+            remove_live(state, id).await;
         }
         Ok(false) => {
             let _ = state.store.attempt_ended(id, token, "lost", now_ms()).await;

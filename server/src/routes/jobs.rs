@@ -64,7 +64,7 @@ async fn submit(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let Query(query) = query.map_err(super::query_error)?;
-    crate::auth::rate_limit(&state, &caller)?;
+    crate::auth::rate_limit(&state, &caller).await?;
     let input = read_scene(&headers, body)?;
     // An authenticated job belongs to its user; the open local server keeps the owner header.
     let owner = if caller.authenticated {

@@ -98,7 +98,7 @@ async fn create(
     Extension(caller): Extension<Caller>,
     body: Result<Json<SweepRequest>, JsonRejection>,
 ) -> Result<impl IntoResponse, ApiError> {
-    crate::auth::rate_limit(&state, &caller)?;
+    crate::auth::rate_limit(&state, &caller).await?;
     let Json(request) = body.map_err(|rejection| {
         let status = rejection.status();
         let code = if status == StatusCode::PAYLOAD_TOO_LARGE { "payload_too_large" } else { "bad_request" };

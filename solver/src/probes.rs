@@ -14,6 +14,10 @@ pub struct ProbeRecorder {
     next_time_index: usize,
     next_sample_s: f64,
     interval_s: f64,
+    /// `discharge`: time (s) and mass (kg/m) of the last sample, for the rate.
+    last_discharge: Option<(f64, f64)>,
+    /// `wall_force`: the index of the wall and the scene's solids (to find exposed faces).
+    wall: Option<(usize, crate::geometry::Solid)>,
 }
 
 /// Times the probe needs the run to land on exactly.
@@ -35,6 +39,14 @@ impl ProbeRecorder {
             rows: header,
             next_time_index: 0,
             next_sample_s: 0.0,
+            last_discharge: None,
+            wall: (probe.kind == ProbeKind::WallForce)
+                .then(|| {
+                    let name = probe.wall.as_deref()?;
+                    let index = sim.scene.walls.iter().position(|w| w.name == name)?;
+                    Some((index, crate::geometry::Solid::new(&sim.scene)))
+                })
+                .flatten(),
         }
     }
 
@@ -43,7 +55,7 @@ impl ProbeRecorder {
         let t = sim.state.time_s;
         let eps = 1e-9;
         match self.probe.kind {
-            ProbeKind::Front | ProbeKind::Energy => {
+            ProbeKind::Front | ProbeKind::Energy | ProbeKind::Discharge | ProbeKind::WallForce => {
                 if t + eps >= self.next_sample_s {
                     self.sample(sim);
                     while self.next_sample_s <= t + eps {
@@ -135,6 +147,31 @@ impl ProbeRecorder {
                     let _ = writeln!(out, "{t},{x},{p}");
                 }
             }
+            ProbeKind::Discharge => {
+                let r = &sim.removals;
+                let particles: u64 = match self.probe.outlet.as_deref() {
+                    Some(name) => sim
+                        .scene
+                        .outlets
+                        .iter()
+                        .zip(&r.outlet_particles)
+                        .filter(|(o, _)| o.name == name)
+                        .map(|(_, n)| *n)
+                        .sum(),
+                    None => r.outlet_particles.iter().sum(),
+                };
+                let mass = particles as f64 * sim.particle_mass_kg_per_m();
+                let rate = match self.last_discharge {
+                    Some((t0, m0)) if t > t0 => (mass - m0) / (t - t0),
+                    _ => 0.0,
+                };
+                self.last_discharge = Some((t, mass));
+                let _ = writeln!(out, "{t},{mass},{rate},{particles}");
+            }
+            ProbeKind::WallForce => {
+                let f = self.wall.as_ref().map_or([0.0; 2], |(wall, solid)| wall_force(sim, *wall, solid));
+                let _ = writeln!(out, "{t},{},{}", f[0], f[1]);
+            }
             ProbeKind::FreeSurface => {
                 let bin = self.probe.bin_m.unwrap_or(2.0 * l);
                 let range = self.probe.x_range_m.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
@@ -173,7 +210,37 @@ fn header(kind: ProbeKind, sim: &Simulation) -> String {
         }
         ProbeKind::WallPressure => "time_s,x_m,pressure_pa".to_string(),
         ProbeKind::FreeSurface => "time_s,x_m,surface_y_m".to_string(),
+        ProbeKind::Discharge => "time_s,mass_kg_per_m,rate_kg_per_m_s,particles".to_string(),
+        ProbeKind::WallForce => "time_s,force_x_n_per_m,force_y_n_per_m".to_string(),
     };
     h.push('\n');
     h
+}
+
+/// Force per unit depth (N/m) the material exerts on wall `wall` through the pressure of
+/// its wall particles: F = −Σ_w p_w s_w, where s_w is the wall particle's exposed surface,
+/// l times the sum of the unit lattice directions from it to its non-solid lattice
+/// neighbours (so a wall particle under a flat surface carries l of it, one that touches
+/// the fluid only across a corner none). On a wall whose surface follows the lattice this
+/// is the midpoint rule of ∫ p n ds, exact for a linear (hydrostatic) pressure.
+pub fn wall_force(sim: &Simulation, wall: usize, solid: &crate::geometry::Solid) -> [f64; 2] {
+    let st = &sim.state;
+    let l = st.spacing_m;
+    let mut force = [0.0; 2];
+    for i in st.material_count..st.owner_count() {
+        if st.kind[i] != ParticleKind::Wall || st.wall_of[i] as usize != wall || st.pressure[i] == 0.0 {
+            continue;
+        }
+        let p = st.position[i];
+        let mut s = [0.0; 2];
+        for e in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]] {
+            if solid.wall_at([p[0] + e[0] * l, p[1] + e[1] * l]).is_none() {
+                s[0] += e[0] * l;
+                s[1] += e[1] * l;
+            }
+        }
+        force[0] -= st.pressure[i] * s[0];
+        force[1] -= st.pressure[i] * s[1];
+    }
+    force
 }

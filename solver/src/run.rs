@@ -316,6 +316,7 @@ fn run_in_pool(
         scene: serde_json::to_value(scene).expect("scene serialises"),
         stages: sim.stage_names(),
         particles,
+        removed: removed_record(&sim),
         lattice: Some(sim.lattice),
         end_time_s: end,
         simulated_time_s: sim.state.time_s,
@@ -341,6 +342,45 @@ fn run_in_pool(
         serde_json::to_string_pretty(&manifest).expect("manifest serialises"),
     )?;
     Ok(manifest)
+}
+
+/// The manifest's record of removed material, None when nothing was removed.
+fn removed_record(sim: &Simulation) -> Option<crate::output::manifest::Removed> {
+    use crate::output::manifest::{Removed, RemovedAt};
+    use crate::stages::outflow::DOMAIN_SIDES;
+    let r = &sim.removals;
+    if r.total() == 0 {
+        return None;
+    }
+    let mass = sim.particle_mass_kg_per_m();
+    let outlets = sim.scene.outlets.iter().enumerate().map(|(k, o)| {
+        let name = if o.name.is_empty() { format!("outlets.{k}") } else { format!("outlets.{}", o.name) };
+        (name, "outlet", r.outlet_particles[k])
+    });
+    let sides = DOMAIN_SIDES.iter().zip(r.domain_particles).map(|(s, n)| (s.to_string(), "left_domain", n));
+    let by_boundary = outlets
+        .chain(sides)
+        .zip(&r.first_last_s)
+        .filter(|((_, _, n), _)| *n > 0)
+        .map(|((boundary, cause, particles), span)| {
+            let (first, last) = span.unwrap_or((0.0, 0.0));
+            RemovedAt {
+                boundary,
+                cause: cause.to_string(),
+                particles,
+                mass_kg_per_m: particles as f64 * mass,
+                first_time_s: first,
+                last_time_s: last,
+            }
+        })
+        .collect();
+    Some(Removed {
+        particles: r.total(),
+        unplanned_particles: r.unplanned(),
+        unplanned_fraction: r.unplanned() as f64 / r.initial_material.max(1) as f64,
+        max_unplanned_fraction: sim.scene.guards.max_unplanned_loss_fraction,
+        by_boundary,
+    })
 }
 
 fn progress_of(sim: &Simulation, start: Instant, dt: f64, speed: f64) -> Progress {

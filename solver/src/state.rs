@@ -170,4 +170,47 @@ impl State {
         self.mirror = (0..self.len() as u32).collect();
         self.assign_mirrors();
     }
+
+    /// Removes the material particles whose `keep` entry (one per material particle) is
+    /// false, carrying every per-particle field; the others keep their order and ids, and
+    /// walls and ghosts keep theirs (their mirror indices shift with them). Returns how
+    /// many were removed.
+    pub fn remove_material(&mut self, keep: &[bool]) -> usize {
+        let m = self.material_count;
+        assert_eq!(keep.len(), m, "one keep flag per material particle");
+        let removed = keep.iter().filter(|k| !**k).count();
+        if removed == 0 {
+            return 0;
+        }
+        macro_rules! retain {
+            ($v:expr) => {
+                if !$v.is_empty() {
+                    let mut k = 0usize;
+                    $v.retain(|_| {
+                        k += 1;
+                        k > m || keep[k - 1]
+                    });
+                }
+            };
+        }
+        retain!(self.kind);
+        retain!(self.position);
+        retain!(self.velocity);
+        retain!(self.pressure);
+        retain!(self.number_density);
+        retain!(self.wall_of);
+        retain!(self.id);
+        retain!(self.mirror);
+        retain!(self.free_surface);
+        retain!(self.viscosity);
+        retain!(self.strain_rate);
+        retain!(self.inertial_number);
+        retain!(self.friction);
+        self.material_count -= removed;
+        let m = self.material_count;
+        for (i, mirror) in self.mirror.iter_mut().enumerate() {
+            *mirror = if i < m { i as u32 } else { *mirror - removed as u32 };
+        }
+        removed
+    }
 }

@@ -100,6 +100,10 @@ pub struct Manifest {
     /// Stages that ran, in pipeline order.
     pub stages: Vec<String>,
     pub particles: ParticleCounts,
+    /// Material removed during the run (outlets, domain edge), by boundary; absent when
+    /// none was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub removed: Option<Removed>,
     #[serde(skip_deserializing, default = "no_lattice")]
     pub lattice: Option<LatticeConstants>,
     pub end_time_s: f64,
@@ -113,6 +117,34 @@ pub struct Manifest {
     pub probes: Vec<String>,
     pub started_unix_s: f64,
     pub finished_unix_s: f64,
+}
+
+/// Material removed during a run.
+#[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
+pub struct Removed {
+    /// Particles removed in all.
+    pub particles: u64,
+    /// Particles lost other than through an outlet (left the domain).
+    pub unplanned_particles: u64,
+    /// Unplanned losses over the initial material count.
+    pub unplanned_fraction: f64,
+    /// The scene's limit on that fraction (`guards.max_unplanned_loss_fraction`).
+    pub max_unplanned_fraction: f64,
+    /// One entry per boundary that removed particles.
+    pub by_boundary: Vec<RemovedAt>,
+}
+
+/// Particles one boundary removed.
+#[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
+pub struct RemovedAt {
+    /// `outlets.<name or index>` or `domain.x_min|x_max|y_min|y_max`.
+    pub boundary: String,
+    /// `outlet` (planned) or `left_domain` (unplanned).
+    pub cause: String,
+    pub particles: u64,
+    pub mass_kg_per_m: f64,
+    pub first_time_s: f64,
+    pub last_time_s: f64,
 }
 
 fn no_lattice() -> Option<LatticeConstants> {

@@ -43,7 +43,18 @@ impl Simulation {
 
     /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
     /// material particles.
-    pub(super) fn check_guards(&self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
+    pub(super) fn check_guards(&mut self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
+        // Material that left the domain is removed and counted (the outlets stage has
+        // done so already where the scene names outlets); the run fails only when the
+        // unplanned losses pass the scene's fraction.
+        let mut scan = self.scan_particles();
+        if scan.outside.is_some() {
+            self.remove_exits();
+            scan = self.scan_particles();
+        }
+        if let Some(trip) = self.unplanned_loss_trip() {
+            return Err(trip);
+        }
         let st = &self.state;
         let material = st.material_count;
         let trip =
@@ -57,7 +68,6 @@ impl Simulation {
                 limit,
                 likely_cause: cause.to_string(),
             };
-        let scan = self.scan_particles();
         if let Some(i) = scan.non_finite {
             let value =
                 if st.velocity[i][0].is_finite() && st.velocity[i][1].is_finite() { st.pressure[i] } else { f64::NAN };
@@ -82,19 +92,6 @@ impl Simulation {
                 v,
                 speed_limit,
                 "c0 too low for this flow (numerics.sound_speed_m_s should be at least 10 times the largest speed) or Δt too large",
-            ));
-        }
-        let d = &self.scene.domain;
-        let periodic = self.space.period_x_m.is_some();
-        if let Some(i) = scan.outside {
-            let p = st.position[i];
-            return Err(trip(
-                "left_domain",
-                Some(i),
-                &format!("position ({:.4}, {:.4}) m outside the domain; distance", p[0], p[1]),
-                distance_outside(p, d.min_m, d.max_m, periodic),
-                0.0,
-                "the domain is too small for the flow, or a pressure spike ejected the particle (Δt too large or c0 too low)",
             ));
         }
         if let Some((i, w, p, depth)) = self.last_crossing {
@@ -176,12 +173,4 @@ struct Scan {
     outside: Option<usize>,
     compression: Option<(usize, f64)>,
     deviation: Option<(usize, f64)>,
-}
-
-fn distance_outside(p: [f64; 2], lo: [f64; 2], hi: [f64; 2], periodic: bool) -> f64 {
-    let mut d: f64 = 0.0;
-    if !periodic {
-        d = d.max(lo[0] - p[0]).max(p[0] - hi[0]);
-    }
-    d.max(lo[1] - p[1]).max(p[1] - hi[1])
 }

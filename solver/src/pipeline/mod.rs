@@ -15,11 +15,13 @@ mod checks;
 mod corrector;
 mod integrate;
 mod neighbours;
+mod outflow;
 mod predictor;
 mod pressure;
 mod rheology;
 mod stage;
 
+pub use outflow::Removals;
 pub use stage::{Stage, StagePlan};
 
 use crate::geometry::{Solid, discretise};
@@ -64,6 +66,8 @@ pub struct Simulation {
     /// Kinetic energy at t = 0, J/m.
     pub initial_kinetic_energy_j_per_m: f64,
     pub last_kinetic_energy_j_per_m: f64,
+    /// Material removed through the outlets and across the domain's edge.
+    pub removals: Removals,
     plan: StagePlan,
     space: Space,
     solid: Solid,
@@ -182,6 +186,7 @@ impl Simulation {
         }
         let mass = density * l * l;
         let ke = kinetic_energy(&state, mass);
+        let removals = Removals::new(state.material_count, scene.outlets.len());
         Self {
             scene: scene.clone(),
             state,
@@ -190,6 +195,7 @@ impl Simulation {
             gravity_work_j_per_m: 0.0,
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
+            removals,
             plan,
             space,
             solid: Solid::new(scene),
@@ -244,6 +250,7 @@ impl Simulation {
         // Corrector and integration.
         self.run(Stage::PressureGradient, |s| s.correct_velocity(dt));
         let moved = self.timed(Stage::Integrate, |s| s.integrate(dt));
+        self.run(Stage::Outlets, Self::drain_outlets);
         let compression = self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed))?;
 
         self.record_step(dt, limit, compression, moved.max_speed, viscous);

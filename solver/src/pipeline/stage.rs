@@ -35,13 +35,15 @@ pub enum Stage {
     PressureGradient,
     /// u^{k+1}, r^{k+1}, wall collision and the step's reductions.
     Integrate,
+    /// Removal of the material in an outlet or outside the domain (`[[outlets]]`).
+    Outlets,
     /// The runtime guards.
     Guards,
 }
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 15] = [
+    pub const ALL: [Stage; 16] = [
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
         Stage::WallNoSlip,
@@ -56,6 +58,7 @@ impl Stage {
         Stage::WallPressure,
         Stage::PressureGradient,
         Stage::Integrate,
+        Stage::Outlets,
         Stage::Guards,
     ];
 
@@ -70,6 +73,7 @@ impl Stage {
             Stage::FreeSurface => scene.physics.free_surface,
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
+            Stage::Outlets => !scene.outlets.is_empty(),
             Stage::NeighbourSearch
             | Stage::Predictor
             | Stage::NumberDensity
@@ -112,6 +116,7 @@ impl Stage {
             }
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
+            Stage::Outlets => "outlets",
             Stage::Guards => "guards",
         }
     }

@@ -50,6 +50,9 @@ pub struct Scene {
     pub walls: Vec<Wall>,
     #[serde(default)]
     pub blocks: Vec<Block>,
+    /// Open boundaries: material that enters one of these regions is removed and counted.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outlets: Vec<Outlet>,
     #[serde(default)]
     pub output: Output,
     #[serde(default)]
@@ -360,6 +363,18 @@ pub struct Block {
     pub velocity_m_s: [f64; 2],
 }
 
+/// An outlet: a region (a box, which may extend past the domain) where material leaves the
+/// simulation. A particle found inside it after a step is removed and its mass counted
+/// against the outlet (the `discharge` probe reads it).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Outlet {
+    #[serde(default)]
+    pub name: String,
+    /// The region, m.
+    #[serde(rename = "box")]
+    pub rect: Rect,
+}
+
 /// Snapshot output.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Output {
@@ -410,6 +425,12 @@ pub struct Probe {
     /// Bin size of profiles along the line, m (default l).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bin_m: Option<f64>,
+    /// `discharge`: name of the outlet measured (default: every outlet, summed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outlet: Option<String>,
+    /// `wall_force`: name of the wall measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
@@ -425,6 +446,10 @@ pub enum ProbeKind {
     Energy,
     /// Free-surface height against x at given times.
     FreeSurface,
+    /// Mass that left through the outlets (kg/m) and its rate (kg/m/s) against time.
+    Discharge,
+    /// Force per unit depth the material exerts on a named wall (N/m, x and y) against time.
+    WallForce,
 }
 
 /// Runtime guards: a tripped guard stops the run with a diagnosis.
@@ -436,12 +461,29 @@ pub struct Guards {
     /// Largest allowed compression n*/n0 − 1.
     #[serde(default = "default_max_compression")]
     pub max_compression: f64,
+    /// Largest fraction of the initial material that may be lost other than through an
+    /// outlet (particles that leave the domain are removed and counted); past it the run
+    /// fails with the `left_domain` guard.
+    #[serde(default = "default_max_unplanned_loss", skip_serializing_if = "is_default_max_unplanned_loss")]
+    pub max_unplanned_loss_fraction: f64,
 }
 
 impl Default for Guards {
     fn default() -> Self {
-        Self { max_mach: default_max_mach(), max_compression: default_max_compression() }
+        Self {
+            max_mach: default_max_mach(),
+            max_compression: default_max_compression(),
+            max_unplanned_loss_fraction: default_max_unplanned_loss(),
+        }
     }
+}
+
+fn default_max_unplanned_loss() -> f64 {
+    1e-3
+}
+
+fn is_default_max_unplanned_loss(value: &f64) -> bool {
+    *value == default_max_unplanned_loss()
 }
 
 impl Default for Output {

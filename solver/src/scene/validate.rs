@@ -198,6 +198,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);
+    c.range("guards.max_unplanned_loss_fraction", scene.guards.max_unplanned_loss_fraction, 0.0, 1.0, false, false);
     c.range("output.snapshot_interval_s", scene.output.snapshot_interval_s, 0.0, 1e5, false, false);
     let mut seen_fields = HashSet::new();
     for (i, f) in scene.output.fields.iter().enumerate() {
@@ -280,6 +281,8 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         }
     }
 
+    check_outlets(&mut c, scene);
+
     let mut names = HashSet::new();
     for (i, probe) in scene.probes.iter().enumerate() {
         let p = format!("probes.{i}");
@@ -309,6 +312,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if probe.kind == ProbeKind::WallPressure && probe.y_m.is_none() {
             c.fail(format!("{p}.y_m"), "a wall_pressure probe needs y_m (the wall's surface)");
         }
+        check_probe_targets(&mut c, scene, &p, probe);
         if let Some(v) = probe.interval_s {
             c.positive(&format!("{p}.interval_s"), v);
         }
@@ -330,6 +334,73 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         check_geometry(&mut c, scene);
     }
     c.errors
+}
+
+/// Names valid in a file name or key: letters, digits, '_' and '-'.
+fn is_plain_name(name: &str) -> bool {
+    !name.is_empty() && name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+}
+
+fn check_outlets(c: &mut Checker, scene: &Scene) {
+    let d = &scene.domain;
+    let mut names = HashSet::new();
+    for (i, o) in scene.outlets.iter().enumerate() {
+        let p = format!("outlets.{i}");
+        if !o.name.is_empty() && !is_plain_name(&o.name) {
+            c.fail(format!("{p}.name"), format!("'{}' must use only letters, digits, '_' and '-'", o.name));
+        }
+        if !o.name.is_empty() && !names.insert(o.name.clone()) {
+            c.fail(format!("{p}.name"), format!("outlet name '{}' is used twice", o.name));
+        }
+        let r = &o.rect;
+        check_rect(c, &format!("{p}.box"), r);
+        let overlaps = (0..2).all(|k| r.min_m[k] < d.max_m[k] && r.max_m[k] > d.min_m[k]);
+        if r.min_m.iter().chain(&r.max_m).all(|v| v.is_finite()) && !overlaps {
+            c.fail(
+                format!("{p}.box"),
+                format!("[{:?} .. {:?}] lies outside the domain [{:?} .. {:?}]", r.min_m, r.max_m, d.min_m, d.max_m),
+            );
+        }
+        for (b, block) in scene.blocks.iter().enumerate() {
+            let (lo, hi) = block.bounds();
+            if (0..2).all(|k| lo[k] < r.max_m[k] && hi[k] > r.min_m[k]) {
+                c.fail(format!("{p}.box"), format!("overlaps blocks.{b}: material would leave at the first step"));
+            }
+        }
+    }
+}
+
+/// The outlet of a `discharge` probe and the wall of a `wall_force` probe must exist.
+fn check_probe_targets(c: &mut Checker, scene: &Scene, p: &str, probe: &super::Probe) {
+    match probe.kind {
+        ProbeKind::Discharge => {
+            if scene.outlets.is_empty() {
+                c.fail(format!("{p}.kind"), "a discharge probe needs at least one [[outlets]] region");
+            }
+            if let Some(name) = &probe.outlet
+                && !scene.outlets.iter().any(|o| &o.name == name)
+            {
+                let known: Vec<&str> = scene.outlets.iter().map(|o| o.name.as_str()).collect();
+                c.fail(format!("{p}.outlet"), format!("no outlet is named '{name}' (outlets: {known:?})"));
+            }
+        }
+        ProbeKind::WallForce => match &probe.wall {
+            None => c.fail(format!("{p}.wall"), "a wall_force probe needs wall (the name of a wall)"),
+            Some(name) => {
+                if !scene.walls.iter().any(|w| &w.name == name) {
+                    let known: Vec<&str> = scene.walls.iter().map(|w| w.name.as_str()).collect();
+                    c.fail(format!("{p}.wall"), format!("no wall is named '{name}' (walls: {known:?})"));
+                }
+            }
+        },
+        _ => {}
+    }
+    if probe.outlet.is_some() && probe.kind != ProbeKind::Discharge {
+        c.fail(format!("{p}.outlet"), "only a discharge probe reads an outlet");
+    }
+    if probe.wall.is_some() && probe.kind != ProbeKind::WallForce {
+        c.fail(format!("{p}.wall"), "only a wall_force probe reads a wall");
+    }
 }
 
 fn check_rect(c: &mut Checker, path: &str, r: &super::Rect) {

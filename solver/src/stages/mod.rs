@@ -6,6 +6,7 @@ pub mod continuity_density;
 pub mod moment;
 pub mod mu_i;
 pub mod number_density;
+pub mod outflow;
 pub mod pressure;
 pub mod pressure_gradient;
 pub mod strain_rate;

@@ -105,6 +105,11 @@ impl Viscous {
         self.system.reorder_warm_start(order);
     }
 
+    /// Carries the implicit solve's warm start past a removal of material particles.
+    pub fn keep_warm_start(&mut self, keep: &[bool]) {
+        self.system.keep_warm_start(keep);
+    }
+
     /// Advances `velocity[..material]` (holding ũ = u + g Δt on entry) by the viscous term.
     pub fn advance(
         &mut self,

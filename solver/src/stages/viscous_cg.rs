@@ -66,6 +66,15 @@ impl System {
         }
     }
 
+    /// Keeps the warm start of the material particles whose `keep` flag is set (particles
+    /// removed through an open boundary), in their order.
+    pub fn keep_warm_start(&mut self, keep: &[bool]) {
+        if self.increment.len() == keep.len() {
+            let mut k = keep.iter();
+            self.increment.retain(|_| *k.next().unwrap());
+        }
+    }
+
     /// Drops the warm start (the particle set changed or the solve was skipped).
     pub fn forget_warm_start(&mut self) {
         self.increment.clear();

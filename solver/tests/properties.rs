@@ -8,7 +8,20 @@ use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
 use grainflow_solver::scene::{SceneFormat, load_scene_str};
 use proptest::prelude::*;
 
-fn scene_text(l: f64, width: f64, height: f64, c0_factor: f64, courant: f64, rheology: &str, incline: f64) -> String {
+/// With `outlet`, the scene also has an `[[outlets]]` region beside the column (which the
+/// flow does not reach in 0.01 s, or may: either way nothing may break) with a discharge
+/// probe, and a wall_force probe on the floor.
+#[allow(clippy::too_many_arguments)]
+fn scene_text(
+    l: f64,
+    width: f64,
+    height: f64,
+    c0_factor: f64,
+    courant: f64,
+    rheology: &str,
+    incline: f64,
+    outlet: Option<f64>,
+) -> String {
     let c0 = c0_factor * (2.0 * 9.81 * height).sqrt();
     let rheology_table = match rheology {
         "mu_i" => {
@@ -36,14 +49,23 @@ courant = {courant}
 [time]
 end_s = 0.01
 [[walls]]
+name = "floor"
 box = {{ min_m = [-0.3, -0.02], max_m = [0.3, 0.0] }}
 [[blocks]]
 rect = {{ min_m = [{x0}, 0.0], max_m = [{x1}, {height}] }}
 [output]
 snapshot_interval_s = 0
-"#,
+{outlet_tables}"#,
         x0 = -width / 2.0,
         x1 = width / 2.0,
+        outlet_tables = match outlet {
+            Some(x) => format!(
+                "[[outlets]]\nname = \"side\"\nbox = {{ min_m = [{x}, 0.0], max_m = [0.35, 0.3] }}\n\
+                 [[probes]]\nname = \"discharge\"\nkind = \"discharge\"\noutlet = \"side\"\n\
+                 [[probes]]\nname = \"floor_force\"\nkind = \"wall_force\"\nwall = \"floor\"\n"
+            ),
+            None => String::new(),
+        },
     )
 }
 
@@ -59,8 +81,9 @@ proptest! {
         courant in 0.05f64..0.3,
         rheology in prop::sample::select(vec!["mu_i", "newtonian", "none"]),
         incline in -10.0f64..20.0,
+        outlet in prop::option::of(0.06f64..0.25),
     ) {
-        let text = scene_text(l, width, height, c0_factor, courant, rheology, incline);
+        let text = scene_text(l, width, height, c0_factor, courant, rheology, incline, outlet);
         match load_scene_str(&text, SceneFormat::Toml, "random.toml", &[]) {
             Err(errors) => {
                 // Rejected: then every error names a key and says why.
@@ -70,6 +93,10 @@ proptest! {
                 let dir = common::out_dir("prop");
                 let m = run(&loaded.scene, &dir, &RunOptions { threads: Some(1), ..Default::default() }, &CancelFlag::default(), &mut Silent).unwrap();
                 prop_assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+                prop_assert_eq!(m.stages.contains(&"outlets".to_string()), outlet.is_some());
+                if let Some(r) = &m.removed {
+                    prop_assert!(r.particles <= m.particles.material as u64 && r.unplanned_fraction <= 1e-3, "{r:?}");
+                }
                 prop_assert!(m.accuracy.max_speed_m_s.is_finite());
                 prop_assert!(m.accuracy.max_density_deviation < 0.05, "max |n/n0 - 1| = {}", m.accuracy.max_density_deviation);
             }
@@ -85,18 +112,21 @@ proptest! {
         key in prop::sample::select(vec![
             "numerics.particle_spacing_m", "numerics.courant", "numerics.sound_speed_m_s", "numerics.support_ratio",
             "time.end_s", "material.density_kg_m3", "mu_i.mu_s", "mu_i.i0", "mu_i.volume_fraction",
-            "numerics.free_surface_beta", "guards.max_mach",
+            "numerics.free_surface_beta", "guards.max_mach", "guards.max_unplanned_loss_fraction",
+            "outlets.0.box.min_m.0",
         ]),
         value in prop_oneof![Just(-1.0f64), Just(0.0), Just(1e9), Just(-1e-3), Just(f64::NAN)],
     ) {
-        let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0);
+        let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0, Some(0.1));
         let set = if value.is_nan() { format!("{key}=nan") } else { format!("{key}={value}") };
         let result = load_scene_str(&text, SceneFormat::Toml, "random.toml", std::slice::from_ref(&set));
         // mu_s = 0 is a valid (frictionless-static) value and courant = 1e9 is invalid, etc.:
         // the property is that an out-of-range value never passes silently.
         if let Ok(loaded) = result {
             let s = loaded.scene;
-            prop_assert!(key == "mu_i.mu_s" && value == 0.0, "{set} was accepted: {:?}", s.numerics);
+            // A loss fraction of 0 is valid (no loss tolerated).
+            let zero_ok = ["mu_i.mu_s", "guards.max_unplanned_loss_fraction"];
+            prop_assert!(zero_ok.contains(&key) && value == 0.0, "{set} was accepted: {:?}", s.numerics);
         } else if let Err(errors) = result {
             prop_assert!(errors.0.iter().any(|e| e.path.starts_with(key.split('.').next().unwrap())), "{set}: {errors}");
         }

@@ -113,3 +113,38 @@ fn particle_collision_parameters_are_range_checked_and_need_the_stage() {
     let errors = errors_with(&["particle_collision.restitution=0.5"]);
     assert_names(&errors, "particle_collision", "physics.particle_collision is not true");
 }
+
+/// The open-boundary tables and probes are validated like the rest: every unknown key and
+/// range error of `[[outlets]]`, `discharge` and `wall_force` at once, with line and column.
+#[test]
+fn outlets_and_their_probes_report_every_problem_at_once_with_line_and_column() {
+    let silo = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/silo.toml")).unwrap();
+    load_scene_str(&silo, SceneFormat::Toml, "silo.toml", &[]).unwrap();
+    let text = silo
+        .replace(
+            "box = { min_m = [-0.13, -0.2], max_m = [0.13, -0.1] }",
+            "box = { min_m = [-0.13, -0.1], max_m = [0.13, -0.2] }\nhole = 3",
+        )
+        .replace("outlet = \"below\"", "outlet = \"above\"")
+        .replace("kind = \"front\"", "kind = \"wall_force\"\nwall = \"roof\"")
+        + "\n[[outlets]]\nname = \"below\"\nbox = { min_m = [-0.05, 0.1], max_m = [0.05, 0.2] }\n";
+    let text = text.replace("[guards]", "") + "\n[guards]\nmax_unplanned_loss_fraction = 2.0\n";
+    let errors = load_scene_str(&text, SceneFormat::Toml, "silo.toml", &[]).unwrap_err();
+    println!("{errors}");
+    assert_names(&errors, "outlets.0.hole", "unknown key");
+    let e = errors.0.iter().find(|e| e.path == "outlets.0.hole").unwrap();
+    let line = text.lines().position(|l| l.starts_with("hole = 3")).unwrap() as u32 + 1;
+    assert_eq!((e.line, e.column), (Some(line), Some(1)), "{e}");
+    assert_names(&errors, "outlets.0.box.max_m.1", "must be greater than min_m.1");
+    assert_names(&errors, "outlets.1.name", "used twice");
+    assert_names(&errors, "outlets.1.box", "overlaps blocks.0");
+    assert_names(&errors, "probes.0.outlet", "no outlet is named 'above'");
+    assert_names(&errors, "probes.1.wall", "no wall is named 'roof'");
+    assert_names(&errors, "guards.max_unplanned_loss_fraction", "[0, 1]");
+    let e = errors.0.iter().find(|e| e.path == "probes.0.outlet").unwrap();
+    assert!(e.line.is_some(), "{e}");
+    let errors = errors_with(&["probes.0.kind=\"discharge\""]);
+    assert_names(&errors, "probes.0.kind", "needs at least one [[outlets]]");
+    let errors = errors_with(&["probes.0.kind=\"wall_force\""]);
+    assert_names(&errors, "probes.0.wall", "needs wall");
+}

@@ -355,7 +355,8 @@ fn check_outlets(c: &mut Checker, scene: &Scene) {
         let r = &o.rect;
         check_rect(c, &format!("{p}.box"), r);
         let overlaps = (0..2).all(|k| r.min_m[k] < d.max_m[k] && r.max_m[k] > d.min_m[k]);
-        if r.min_m.iter().chain(&r.max_m).all(|v| v.is_finite()) && !overlaps {
+        let ordered = (0..2).all(|k| r.max_m[k] > r.min_m[k]);
+        if ordered && !overlaps {
             c.fail(
                 format!("{p}.box"),
                 format!("[{:?} .. {:?}] lies outside the domain [{:?} .. {:?}]", r.min_m, r.max_m, d.min_m, d.max_m),

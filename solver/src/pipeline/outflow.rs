@@ -88,6 +88,11 @@ impl Simulation {
         if let Some(v) = self.viscous.as_mut() {
             v.keep_warm_start(&keep);
         }
+        // Per-particle memory the simulation keeps between steps follows the particles.
+        if self.pressure_gradient_memory.len() == material {
+            let mut k = keep.iter();
+            self.pressure_gradient_memory.retain(|_| *k.next().unwrap());
+        }
         // The list and its build positions index the old particle set.
         self.list_positions.clear();
         self.last_crossing = None;

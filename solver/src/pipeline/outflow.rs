@@ -15,8 +15,9 @@ pub struct Removals {
     pub domain_particles: [u64; 4],
     /// First and last time each boundary removed a particle, s (outlets, then sides).
     pub first_last_s: Vec<Option<(f64, f64)>>,
-    /// Position and distance outside of the last particle that left the domain.
-    pub last_unplanned: Option<([f64; 2], f64)>,
+    /// Index (before its removal), position and distance outside of the last particle
+    /// that left the domain.
+    pub last_unplanned: Option<(usize, [f64; 2], f64)>,
 }
 
 impl Removals {
@@ -76,7 +77,7 @@ impl Simulation {
                     let d = &self.scene.domain;
                     let outside =
                         (d.min_m[0] - p[0]).max(p[0] - d.max_m[0]).max(d.min_m[1] - p[1]).max(p[1] - d.max_m[1]);
-                    self.removals.last_unplanned = Some((p, outside));
+                    self.removals.last_unplanned = Some((i, p, outside));
                     unplanned += 1;
                     outlets + side
                 }
@@ -107,12 +108,13 @@ impl Simulation {
         if fraction <= limit {
             return None;
         }
-        let (p, distance) = r.last_unplanned.unwrap_or(([f64::NAN; 2], f64::NAN));
+        let (particle, p, distance) =
+            r.last_unplanned.map_or((None, [f64::NAN; 2], f64::NAN), |(i, p, d)| (Some(i), p, d));
         Some(GuardTrip {
             guard: "left_domain".to_string(),
             step: self.state.step,
             time_s: self.state.time_s,
-            particle: None,
+            particle,
             quantity: format!(
                 "{} particles ({:.3} % of the material) left the domain, the last at ({:.4}, {:.4}) m; its distance outside (m)",
                 r.unplanned(),

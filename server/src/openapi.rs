@@ -130,13 +130,13 @@ pub fn document() -> Value {
             }}}}
         }}
     });
-    add_lab(&mut doc);
+    add_users_quotas_sweeps(&mut doc);
     doc
 }
 
-/// The lab-server parts: bearer auth, reuse and priority on submission, attempt history,
+/// The multi-user parts: bearer auth, reuse and priority on submission, attempt history,
 /// sweeps, `/me` and the admin endpoints.
-fn add_lab(doc: &mut Value) {
+fn add_users_quotas_sweeps(doc: &mut Value) {
     let auth = json!({
         "401": error_response("Missing, invalid or revoked token (code unauthorized)"),
         "403": error_response("Admins only (code forbidden), or a per-job quota (code quota_exceeded)"),
@@ -149,11 +149,22 @@ fn add_lab(doc: &mut Value) {
             "description": "Return an identical earlier succeeded result at once (also header X-Grainflow-Reuse: true)"}));
         params.push(json!({"name": "priority", "in": "query", "schema": {"type": "integer"},
             "description": "Priority within the owner's queue, higher first (also header X-Grainflow-Priority)"}));
+        params.push(json!({"name": "Idempotency-Key", "in": "header", "schema": {"type": "string", "maxLength": 200},
+            "description": "Names this submission: a retry with the same key by the same owner answers 200 with the first job"}));
         let responses = post["responses"].as_object_mut().expect("responses");
         for (code, body) in auth.as_object().expect("object") {
             responses.insert(code.clone(), body.clone());
         }
         responses.insert("413".into(), error_response("Body too large or too many particles (scene_too_large)"));
+        responses.insert(
+            "200".into(),
+            json!({"description": "The job an earlier submission with this Idempotency-Key made"}),
+        );
+        responses.insert("409".into(), error_response("The Idempotency-Key names a job of another scene"));
+        responses.insert(
+            "503".into(),
+            error_response("Validation took longer than the server's limit (validation_timeout)"),
+        );
     }
     paths.insert("/sweeps".into(), json!({
         "post": {"summary": "Create a sweep: one job per point of a grid or list over key paths",

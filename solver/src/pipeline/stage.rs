@@ -37,13 +37,15 @@ pub enum Stage {
     PressureGradient,
     /// u^{k+1}, r^{k+1}, wall collision and the step's reductions.
     Integrate,
+    /// Removal of the material in an outlet or outside the domain (`[[outlets]]`).
+    Outlets,
     /// The runtime guards.
     Guards,
 }
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 16] = [
+    pub const ALL: [Stage; 17] = [
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
         Stage::WallNoSlip,
@@ -59,6 +61,7 @@ impl Stage {
         Stage::WallPressure,
         Stage::PressureGradient,
         Stage::Integrate,
+        Stage::Outlets,
         Stage::Guards,
     ];
 
@@ -74,6 +77,7 @@ impl Stage {
             Stage::SurfacePoints => scene.numerics.surface_points,
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
+            Stage::Outlets => !scene.outlets.is_empty(),
             Stage::NeighbourSearch
             | Stage::Predictor
             | Stage::NumberDensity
@@ -117,6 +121,7 @@ impl Stage {
             }
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
+            Stage::Outlets => "outlets",
             Stage::Guards => "guards",
         }
     }

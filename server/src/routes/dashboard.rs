@@ -24,6 +24,7 @@ const CASES: &[(&str, &str)] = &[
     ("dam_break", include_str!("../../../cases/dam_break.toml")),
     ("incline_channel", include_str!("../../../cases/incline_channel.toml")),
     ("incline_periodic", include_str!("../../../cases/incline_periodic.toml")),
+    ("silo", include_str!("../../../cases/silo.toml")),
     ("water_dam_break", include_str!("../../../cases/water_dam_break.toml")),
     ("hard/eta_5000", include_str!("../../../cases/hard/eta_5000.toml")),
     ("hard/fine_column", include_str!("../../../cases/hard/fine_column.toml")),

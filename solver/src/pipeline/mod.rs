@@ -191,10 +191,10 @@ impl Simulation {
         let mass = density * l * l;
         let ke = kinetic_energy(&state, mass);
         let removals = Removals::new(state.material_count, scene.outlets.len());
-        // The consistent gradient's memory starts at the hydrostatic ∇p = ρ g.
-        let g = gravity.unwrap_or([0.0; 2]);
+        // The consistent gradient's memory starts at the overburden's ∇p = ρ g_y.
+        let g_normal = gravity.map_or(0.0, |g| g[1]);
         let pressure_gradient_memory = match scene.numerics.pressure_gradient {
-            crate::scene::PressureGradient::Consistent => vec![[density * g[0], density * g[1]]; state.material_count],
+            crate::scene::PressureGradient::Consistent => vec![[0.0, density * g_normal]; state.material_count],
             _ => Vec::new(),
         };
         Self {

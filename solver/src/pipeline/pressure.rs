@@ -11,6 +11,7 @@ impl Simulation {
     /// continuity equation with u^k at r^k (the kernel sum kept for surface detection).
     pub(super) fn number_density(&mut self, dt: f64) {
         let material = self.state.material_count;
+        let overburden = self.overburden_gravity();
         let ctx = stage_context!(self);
         let st = &mut self.state;
         match self.scene.numerics.number_density {
@@ -22,7 +23,7 @@ impl Simulation {
                     dt_s: dt,
                     sound_speed_m_s: self.scene.numerics.sound_speed_m_s,
                     diffusion: self.scene.numerics.density_diffusion,
-                    gravity: self.gravity.unwrap_or([0.0, 0.0]),
+                    gravity: overburden,
                 };
                 self.density_previous.clear();
                 self.density_previous.extend_from_slice(&st.number_density[..material]);
@@ -69,6 +70,13 @@ impl Simulation {
         }
     }
 
+    /// The gravity whose weight the pressure carries at rest: its component normal to the
+    /// bed (y), since on a tilted bed the component along it is carried by shear (a layer
+    /// on an incline has p = ρ g cos θ (H − y), uniform along x); all of it on a flat bed.
+    pub(super) fn overburden_gravity(&self) -> [f64; 2] {
+        self.gravity.map_or([0.0; 2], |g| [0.0, g[1]])
+    }
+
     /// Surface points of the outer surface layer, from the kernel sum of this step.
     pub(super) fn place_surface_points(&mut self) {
         let material = self.state.material_count;
@@ -102,12 +110,13 @@ impl Simulation {
     /// Shepard smoothing of the interior pressure.
     pub(super) fn smooth_pressure(&mut self) {
         let material = self.state.material_count;
+        let overburden = self.overburden_gravity();
         let ctx = stage_context!(self);
         let st = &mut self.state;
         let (blend, scratch) = (self.smoothing_blend, &mut self.pressure_scratch);
         let density = self.scene.material.density_kg_m3;
         let hydrostatic = (self.scene.numerics.pressure_gradient == PressureGradient::Consistent)
-            .then(|| self.gravity.map_or([0.0; 2], |g| [density * g[0], density * g[1]]));
+            .then(|| overburden.map(|g| density * g));
         let free = &st.free_surface;
         pressure::smooth(&ctx, &self.position_star, free, blend, hydrostatic, material, scratch, &mut st.pressure);
     }
@@ -118,10 +127,12 @@ impl Simulation {
     pub(super) fn wall_pressure(&mut self) {
         let (material, owners) = (self.state.material_count, self.state.owner_count());
         let ctx = stage_context!(self);
-        let (gravity, density) = (self.gravity.unwrap_or([0.0, 0.0]), self.scene.material.density_kg_m3);
+        let consistent = self.scene.numerics.pressure_gradient == PressureGradient::Consistent;
+        let gravity = if consistent { self.overburden_gravity() } else { self.gravity.unwrap_or([0.0, 0.0]) };
+        let density = self.scene.material.density_kg_m3;
         let st = &mut self.state;
         pressure::extrapolate_to_walls(&ctx, &self.position_star, gravity, density, material, owners, &mut st.pressure);
-        if self.scene.numerics.pressure_gradient == PressureGradient::Consistent {
+        if consistent {
             copy_to_ghosts_hydrostatic(&mut st.pressure, &st.mirror, owners, &self.position_star, gravity, density);
         } else {
             copy_to_ghosts(&mut st.pressure, &st.mirror, owners);

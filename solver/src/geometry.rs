@@ -6,6 +6,7 @@
 //! particles.
 
 use crate::scene::{Block, Scene, Side};
+use crate::stages::wall_motion::Pose;
 use std::collections::HashMap;
 
 /// The solid region of a scene: the union of its walls, each a box or a thick polyline.
@@ -108,27 +109,45 @@ impl Solid {
     /// on the surface to put it back on, the outward unit normal there, the depth of `p`
     /// below the surface (m) and the wall's index.
     pub fn push_out(&self, p: [f64; 2], active_gates: &[bool]) -> Option<([f64; 2], [f64; 2], f64, usize)> {
+        self.push_out_posed(p, active_gates, None)
+    }
+
+    /// [`Solid::push_out`] with moving walls: a wall with a pose is tested in its own
+    /// frame (`p` carried back to the reference geometry) and the surface point and normal
+    /// carried forward again.
+    pub fn push_out_posed(
+        &self,
+        p: [f64; 2],
+        active_gates: &[bool],
+        poses: Option<&[Option<Pose>]>,
+    ) -> Option<([f64; 2], [f64; 2], f64, usize)> {
         for s in &self.shapes {
             if s.is_gate && !active_gates.get(s.wall).copied().unwrap_or(false) {
                 continue;
             }
-            let Some(depth) = s.depth(p) else { continue };
+            let pose = poses.and_then(|poses| poses[s.wall]);
+            let q = pose.map_or(p, |pose| pose.invert(p));
+            let Some(depth) = s.depth(q) else { continue };
             if depth <= 0.0 {
                 continue;
             }
             let normal = match &s.kind {
                 ShapeKind::Rect { min, max } => {
                     let gaps = [
-                        (p[0] - min[0], [-1.0, 0.0]),
-                        (max[0] - p[0], [1.0, 0.0]),
-                        (p[1] - min[1], [0.0, -1.0]),
-                        (max[1] - p[1], [0.0, 1.0]),
+                        (q[0] - min[0], [-1.0, 0.0]),
+                        (max[0] - q[0], [1.0, 0.0]),
+                        (q[1] - min[1], [0.0, -1.0]),
+                        (max[1] - q[1], [0.0, 1.0]),
                     ];
                     gaps.iter().min_by(|a, b| a.0.total_cmp(&b.0)).map(|g| g.1).unwrap()
                 }
                 ShapeKind::Band { normal, .. } => [-normal[0], -normal[1]],
             };
-            return Some(([p[0] + normal[0] * depth, p[1] + normal[1] * depth], normal, depth, s.wall));
+            let surface = [q[0] + normal[0] * depth, q[1] + normal[1] * depth];
+            return Some(match pose {
+                None => (surface, normal, depth, s.wall),
+                Some(pose) => (pose.apply(surface), pose.rotate(normal), depth, s.wall),
+            });
         }
         None
     }

@@ -6,6 +6,7 @@
 use super::Simulation;
 use crate::geometry::Solid;
 use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, Space};
+use crate::stages::wall_motion::Pose;
 use rayon::prelude::*;
 
 /// What the integration of one step found.
@@ -34,6 +35,9 @@ pub struct Integration<'a> {
     /// Walls to collide with (None when the scene has none).
     pub solid: Option<&'a Solid>,
     pub active_gates: &'a [bool],
+    /// Pose of each wall at t^{k+1} where walls move (the collision is with the moved
+    /// wall, and relative to its velocity).
+    pub poses: Option<&'a [Option<Pose>]>,
     pub spacing: f64,
 }
 
@@ -86,12 +90,17 @@ pub fn integrate(
                 // Wall collision: a particle that ended below a wall surface (closer than
                 // half a spacing to the wall particles) is put back on the surface and
                 // loses its velocity into the wall, so no particle passes through a wall.
-                if let Some((surface, normal, depth, wall)) = s.solid.and_then(|w| w.push_out(*p, s.active_gates)) {
+                if let Some((surface, normal, depth, wall)) =
+                    s.solid.and_then(|w| w.push_out_posed(*p, s.active_gates, s.poses))
+                {
                     if depth > s.spacing && part.crossing.is_none() {
                         part.crossing = Some((i, wall, *p, depth));
                     }
                     *p = surface;
-                    let un = u[0] * normal[0] + u[1] * normal[1];
+                    // A moving wall takes the velocity into it relative to its own.
+                    let wall_u = s.poses.and_then(|poses| poses[wall]).map(|pose| pose.velocity_at(surface));
+                    let rel = wall_u.map_or(u, |w| [u[0] - w[0], u[1] - w[1]]);
+                    let un = rel[0] * normal[0] + rel[1] * normal[1];
                     if un < 0.0 {
                         u = [u[0] - un * normal[0], u[1] - un * normal[1]];
                     }
@@ -141,6 +150,7 @@ impl Simulation {
     /// The integration stage: u^{k+1} = u**, r^{k+1}, the wall collision; advances the
     /// clock and keeps the step's energy and acceleration.
     pub(super) fn integrate(&mut self, dt: f64) -> Integrated {
+        let poses = self.moving.as_ref().map(|m| m.poses_at(self.state.time_s + dt));
         let settings = Integration {
             dt,
             gravity: self.gravity.unwrap_or([0.0, 0.0]),
@@ -148,6 +158,7 @@ impl Simulation {
             space: self.space,
             solid: (!self.scene.walls.is_empty()).then_some(&self.solid),
             active_gates: &self.active_gates,
+            poses: poses.as_deref(),
             spacing: self.lattice.spacing_m,
         };
         let st = &mut self.state;

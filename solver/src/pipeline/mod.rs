@@ -20,6 +20,7 @@ mod predictor;
 mod pressure;
 mod rheology;
 mod stage;
+mod walls;
 
 pub use outflow::Removals;
 pub use stage::{Stage, StagePlan};
@@ -106,6 +107,8 @@ pub struct Simulation {
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
     last_reorder_step: Option<u64>,
+    /// Walls with a prescribed motion (None: every wall stays put).
+    moving: Option<walls::MovingWalls>,
 }
 
 /// p = ρ g (y_top + l/2 − y) under the top particle of each lattice column (columns
@@ -189,6 +192,7 @@ impl Simulation {
             initial_hydrostatic_pressure(&mut state, density, gravity_normal);
         }
         let mass = density * l * l;
+        let moving = walls::MovingWalls::for_scene(scene, &state.position);
         let ke = kinetic_energy(&state, mass);
         let removals = Removals::new(state.material_count, scene.outlets.len());
         // The consistent gradient's memory starts at the hydrostatic ∇p = ρ g.
@@ -233,12 +237,14 @@ impl Simulation {
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
+            moving,
         }
     }
 
     /// Advances one step; `dt_cap` shortens it to land on an output time.
     pub fn step(&mut self, dt_cap: Option<f64>) -> Result<StepReport, GuardTrip> {
         self.remove_due_gates();
+        self.run(Stage::MoveWalls, Self::move_walls);
         self.refresh_neighbours();
 
         // Rheology at r^k, u^k, p^k.

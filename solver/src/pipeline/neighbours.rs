@@ -10,7 +10,8 @@ impl Simulation {
     pub(super) fn refresh_neighbours(&mut self) {
         let skin = SKIN_SPACINGS * self.lattice.spacing_m;
         let stale = self.list_positions.len() != self.state.material_count
-            || 2.0 * self.displacement_since_build(&self.state.position) > skin;
+            || 2.0 * self.displacement_since_build(&self.state.position) > skin
+            || 2.0 * self.wall_displacement_since_build() > skin;
         if stale {
             self.rebuild_neighbours(false);
         }
@@ -32,6 +33,22 @@ impl Simulation {
         let space = self.space;
         reduce::max_by(built.len(), |i| {
             let d = space.delta(built[i], position[i]);
+            (d[0] * d[0] + d[1] * d[1]).sqrt()
+        })
+        .map_or(0.0, |(_, v)| v)
+    }
+
+    /// Largest distance (m) a solid particle of a moving wall is from where the neighbour
+    /// list was built (0 without moving walls; infinite when the solids changed).
+    fn wall_displacement_since_build(&self) -> f64 {
+        let Some(moving) = &self.moving else { return 0.0 };
+        let solids = &self.state.position[self.state.material_count..];
+        let built = &moving.list_positions;
+        if built.len() != solids.len() {
+            return f64::INFINITY;
+        }
+        reduce::max_by(built.len(), |i| {
+            let d = [solids[i][0] - built[i][0], solids[i][1] - built[i][1]];
             (d[0] * d[0] + d[1] * d[1]).sqrt()
         })
         .map_or(0.0, |(_, v)| v)
@@ -77,6 +94,10 @@ impl Simulation {
             s.neighbours.build(position, material, owners, radius, s.space);
             s.list_positions.clear();
             s.list_positions.extend_from_slice(&position[..material]);
+            if let Some(moving) = s.moving.as_mut() {
+                moving.list_positions.clear();
+                moving.list_positions.extend_from_slice(&position[material..]);
+            }
         });
         self.stats.neighbour_builds += 1;
     }

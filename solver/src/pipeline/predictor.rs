@@ -61,6 +61,7 @@ impl Simulation {
                 owners,
                 &st.mirror,
                 true,
+                self.moving.is_some().then_some(&st.velocity[..]),
                 &mut self.solid_velocity,
             );
         }

@@ -19,6 +19,7 @@ impl Simulation {
             owners,
             &st.mirror,
             self.scene.numerics.wall_no_slip == WallNoSlip::Tangential,
+            self.moving.is_some().then_some(&st.velocity[..]),
             &mut self.solid_velocity,
         );
     }

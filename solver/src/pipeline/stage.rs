@@ -7,6 +7,8 @@ use crate::statistics::StageTime;
 /// One stage of the WC-MPS step. The order of the variants is the order of the step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
+    /// Solids of the moving walls put at their pose of the step's time (`walls.motion`).
+    MoveWalls,
     /// Relisting of the material particles by cell (`numerics.reorder_interval_steps`).
     ReorderByCell,
     /// The step's one neighbour list (a Verlet list, rebuilt when motion outgrows the skin).
@@ -45,7 +47,8 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 17] = [
+    pub const ALL: [Stage; 18] = [
+        Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
         Stage::WallNoSlip,
@@ -78,6 +81,7 @@ impl Stage {
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
             Stage::Outlets => !scene.outlets.is_empty(),
+            Stage::MoveWalls => scene.walls.iter().any(|w| w.motion.is_some()),
             Stage::NeighbourSearch
             | Stage::Predictor
             | Stage::NumberDensity
@@ -94,6 +98,7 @@ impl Stage {
         let solver = scene.numerics.viscous_solver;
         match self {
             Stage::ReorderByCell => "reorder_by_cell",
+            Stage::MoveWalls => "move_walls",
             Stage::NeighbourSearch => "neighbour_search",
             Stage::WallNoSlip => "wall_no_slip",
             Stage::StrainRate => "strain_rate",

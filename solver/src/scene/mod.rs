@@ -337,6 +337,28 @@ pub struct Wall {
     /// A gate: the wall is removed at this time, s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub remove_at_s: Option<f64>,
+    /// A moving wall: the prescribed rigid motion of the wall and its particles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<WallMotion>,
+}
+
+/// Prescribed rigid motion of a wall, from `start_s` on (at rest before): a translation
+/// at `translate_m_s` or a rotation at `rotate_rad_s` (counter-clockwise positive) about
+/// `centre_m`. Exactly one of the two is given.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct WallMotion {
+    /// Translation velocity, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translate_m_s: Option<[f64; 2]>,
+    /// Rotation rate, rad/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotate_rad_s: Option<f64>,
+    /// Centre of the rotation, m (required with `rotate_rad_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_m: Option<[f64; 2]>,
+    /// Time the motion starts, s.
+    #[serde(default)]
+    pub start_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]

@@ -254,6 +254,9 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if let Some(t) = w.remove_at_s {
             c.range(&format!("{p}.remove_at_s"), t, 0.0, 1e5, false, false);
         }
+        if let Some(m) = &w.motion {
+            check_motion(&mut c, scene, &format!("{p}.motion"), m);
+        }
     }
 
     if scene.blocks.is_empty() {
@@ -343,6 +346,40 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
 }
 
 /// Names valid in a file name or key: letters, digits, '_' and '-'.
+/// A wall's motion: one translation or one rotation (with its centre), finite, slower
+/// than sound, and not across a periodic x.
+fn check_motion(c: &mut Checker, scene: &Scene, p: &str, m: &super::WallMotion) {
+    c.range(&format!("{p}.start_s"), m.start_s, 0.0, 1e5, false, false);
+    if scene.physics.periodic_x {
+        c.fail(p, "moving walls are not supported with physics.periodic_x");
+    }
+    let c0 = scene.numerics.sound_speed_m_s;
+    match (m.translate_m_s, m.rotate_rad_s) {
+        (Some(_), Some(_)) => c.fail(p, "give either 'translate_m_s' or 'rotate_rad_s', not both"),
+        (None, None) => c.fail(p, "a motion needs 'translate_m_s' or 'rotate_rad_s'"),
+        (Some(v), None) => {
+            let ok = (0..2).all(|k| c.finite(&format!("{p}.translate_m_s.{k}"), v[k]));
+            if ok && v[0].hypot(v[1]) >= c0 {
+                c.fail(format!("{p}.translate_m_s"), format!("the wall must move slower than sound ({c0} m/s)"));
+            }
+            if m.centre_m.is_some() {
+                c.fail(format!("{p}.centre_m"), "only a rotation has a centre");
+            }
+        }
+        (None, Some(rate)) => {
+            c.range(&format!("{p}.rotate_rad_s"), rate, -1e4, 1e4, false, false);
+            match m.centre_m {
+                None => c.fail(format!("{p}.centre_m"), "a rotation needs its centre"),
+                Some(centre) => {
+                    for (k, v) in centre.iter().enumerate() {
+                        c.finite(&format!("{p}.centre_m.{k}"), *v);
+                    }
+                }
+            }
+        }
+    }
+}
+
 fn is_plain_name(name: &str) -> bool {
     !name.is_empty() && name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
 }

@@ -13,6 +13,7 @@ pub mod strain_rate;
 pub mod surface_points;
 pub mod viscous;
 pub mod viscous_cg;
+pub mod wall_motion;
 pub mod wall_velocity;
 
 use crate::kernel::LatticeConstants;

@@ -1,8 +1,9 @@
 //! No-slip wall velocity (Adami, Hu & Adams 2012): each wall particle takes the negative
 //! of the Shepard-interpolated velocity of the material around it, so that the velocity
 //! profile seen through the wall is mirrored about its surface and vanishes there; ghost
-//! particles copy their nearest wall particle (paper §2.2). Solids never move: this
-//! velocity is used only inside the strain-rate and viscous operators.
+//! particles copy their nearest wall particle (paper §2.2). This velocity is used only
+//! inside the strain-rate and viscous operators. A moving wall mirrors the velocity
+//! relative to its own, u_s = u_w − (ū − u_w), so the material sticks to the moving wall.
 //!
 //! With `tangential_only`, only the component along the wall is mirrored and the normal
 //! component is the material's own: an incompressible flow has ∂u_n/∂n = 0 at a no-slip
@@ -16,7 +17,8 @@ use crate::neighbours::CHUNK;
 use rayon::prelude::*;
 
 /// Fills `solid_velocity[material..]` from the material velocities; material entries are
-/// the velocities themselves.
+/// the velocities themselves. `wall_velocity` (indexed like `position`) gives the solids'
+/// own velocity where walls move.
 pub fn mirror_velocity(
     ctx: &StageContext,
     position: &[[f64; 2]],
@@ -25,6 +27,7 @@ pub fn mirror_velocity(
     owners: usize,
     mirror: &[u32],
     tangential_only: bool,
+    wall_velocity: Option<&[[f64; 2]]>,
     solid_velocity: &mut Vec<[f64; 2]>,
 ) {
     let re = ctx.support_radius();
@@ -51,7 +54,13 @@ pub fn mirror_velocity(
                 *out = [0.0; 2];
                 continue;
             }
-            let mean = [sum[0] / wsum, sum[1] / wsum];
+            let mut mean = [sum[0] / wsum, sum[1] / wsum];
+            // The wall's own velocity (solids of a static wall are at rest and skip this,
+            // keeping the bits of a scene without moving walls).
+            let own = wall_velocity.map_or([0.0; 2], |w| w[i]);
+            if wall_velocity.is_some() {
+                mean = [mean[0] - own[0], mean[1] - own[1]];
+            }
             *out = [-mean[0], -mean[1]];
             let length = towards[0].hypot(towards[1]);
             if tangential_only && length > 0.0 {
@@ -59,6 +68,9 @@ pub fn mirror_velocity(
                 let un = mean[0] * n[0] + mean[1] * n[1];
                 // −u_t + u_n n = −u + 2 u_n n.
                 *out = [-mean[0] + 2.0 * un * n[0], -mean[1] + 2.0 * un * n[1]];
+            }
+            if wall_velocity.is_some() {
+                *out = [out[0] + own[0], out[1] + own[1]];
             }
         }
     });

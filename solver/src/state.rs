@@ -171,6 +171,40 @@ impl State {
         self.assign_mirrors();
     }
 
+    /// Appends material particles (after the last material particle, before the walls)
+    /// with the given positions, velocities and ids, at zero pressure and number density
+    /// `n0`; every per-particle field grows with them (rheology fields at zero, the
+    /// viscosity that of the first particle) and the
+    /// solids' mirror indices shift. Returns the index of the first new particle.
+    pub fn add_material(&mut self, position: &[[f64; 2]], velocity: &[[f64; 2]], id: &[u32], n0: f64) -> usize {
+        let (m, added) = (self.material_count, position.len());
+        fn insert<T: Copy>(v: &mut Vec<T>, at: usize, values: impl Iterator<Item = T>) {
+            if v.len() >= at && !v.is_empty() {
+                v.splice(at..at, values);
+            }
+        }
+        insert(&mut self.kind, m, std::iter::repeat_n(ParticleKind::Material, added));
+        insert(&mut self.position, m, position.iter().copied());
+        insert(&mut self.velocity, m, velocity.iter().copied());
+        insert(&mut self.pressure, m, std::iter::repeat_n(0.0, added));
+        insert(&mut self.number_density, m, std::iter::repeat_n(n0, added));
+        insert(&mut self.wall_of, m, std::iter::repeat_n(u32::MAX, added));
+        insert(&mut self.id, m, id.iter().copied());
+        for mirror in self.mirror.iter_mut().skip(m) {
+            *mirror += added as u32;
+        }
+        insert(&mut self.mirror, m, m as u32..(m + added) as u32);
+        insert(&mut self.free_surface, m, std::iter::repeat_n(false, added));
+        // A Newtonian viscosity is the same for all; μ(I) sets it before it is read.
+        let eta = self.viscosity.first().copied().unwrap_or(0.0);
+        insert(&mut self.viscosity, m, std::iter::repeat_n(eta, added));
+        insert(&mut self.strain_rate, m, std::iter::repeat_n(0.0, added));
+        insert(&mut self.inertial_number, m, std::iter::repeat_n(0.0, added));
+        insert(&mut self.friction, m, std::iter::repeat_n(0.0, added));
+        self.material_count += added;
+        m
+    }
+
     /// Removes the material particles whose `keep` entry (one per material particle) is
     /// false, carrying every per-particle field; the others keep their order and ids, and
     /// walls and ghosts keep theirs (their mirror indices shift with them). Returns how

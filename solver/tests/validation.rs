@@ -148,3 +148,39 @@ fn outlets_and_their_probes_report_every_problem_at_once_with_line_and_column() 
     let errors = errors_with(&["probes.0.kind=\"wall_force\""]);
     assert_names(&errors, "probes.0.wall", "needs wall");
 }
+
+/// Moving walls and inlets are checked like every table: each problem named at its key.
+#[test]
+fn moving_walls_and_inlets_name_their_bad_keys() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("walls.0.motion={ rotate_rad_s = 1.0 }", "walls.0.motion.centre_m", "needs its centre"),
+        ("walls.0.motion={ start_s = 1.0 }", "walls.0.motion", "needs 'translate_m_s' or 'rotate_rad_s'"),
+        (
+            "walls.0.motion={ translate_m_s = [0, 1], rotate_rad_s = 1.0, centre_m = [0, 0] }",
+            "walls.0.motion",
+            "not both",
+        ),
+        ("walls.0.motion={ translate_m_s = [0, 20] }", "walls.0.motion.translate_m_s", "slower than sound"),
+        ("walls.0.motion={ translate_m_s = [0, 1], start_s = -1 }", "walls.0.motion.start_s", "[0, 100000]"),
+        (
+            "inlets=[{ origin_m = [-0.5, 0.0], velocity_m_s = [0.5, 0], thickness_m = 0.006 }]",
+            "inlets.0.thickness_m",
+            "whole number of spacings",
+        ),
+        (
+            "inlets=[{ origin_m = [-0.5, 0.0], velocity_m_s = [0, 0], thickness_m = 0.005 }]",
+            "inlets.0.velocity_m_s",
+            "speed must be in",
+        ),
+        (
+            "inlets=[{ origin_m = [-0.5, -0.01], velocity_m_s = [0.5, 0], thickness_m = 0.005 }]",
+            "inlets.0",
+            "crosses walls.0",
+        ),
+    ];
+    for (set, path, needle) in cases {
+        assert_names(&errors_with(&[set]), path, needle);
+    }
+    let errors = errors_with(&["walls.0.motion={ rotate_rad_s = 1.0, centre = [0, 0] }"]);
+    assert!(errors.0.iter().any(|e| e.message.contains("unknown key 'centre'")), "{errors}");
+}

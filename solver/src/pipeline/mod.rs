@@ -13,6 +13,7 @@ macro_rules! stage_context {
 
 mod checks;
 mod corrector;
+mod inflow;
 mod integrate;
 mod neighbours;
 mod outflow;
@@ -22,6 +23,7 @@ mod rheology;
 mod stage;
 mod walls;
 
+pub use inflow::Emissions;
 pub use outflow::Removals;
 pub use stage::{Stage, StagePlan};
 
@@ -69,6 +71,8 @@ pub struct Simulation {
     pub last_kinetic_energy_j_per_m: f64,
     /// Material removed through the outlets and across the domain's edge.
     pub removals: Removals,
+    /// Material emitted by the inlets.
+    pub emissions: Emissions,
     plan: StagePlan,
     space: Space,
     solid: Solid,
@@ -210,6 +214,7 @@ impl Simulation {
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
             removals,
+            emissions: Emissions::new(scene.inlets.len(), l, n),
             plan,
             space,
             solid: Solid::new(scene),
@@ -270,6 +275,7 @@ impl Simulation {
         self.run(Stage::PressureGradient, |s| s.correct_velocity(dt));
         let moved = self.timed(Stage::Integrate, |s| s.integrate(dt));
         self.run(Stage::Outlets, Self::drain_outlets);
+        self.run(Stage::Inlets, |s| s.feed_inlets(dt));
         let compression = self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed))?;
 
         self.record_step(dt, limit, compression, moved.max_speed, viscous);

@@ -41,13 +41,15 @@ pub enum Stage {
     Integrate,
     /// Removal of the material in an outlet or outside the domain (`[[outlets]]`).
     Outlets,
+    /// Rows of material emitted by the inlets, their buffers held (`[[inlets]]`).
+    Inlets,
     /// The runtime guards.
     Guards,
 }
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 18] = [
+    pub const ALL: [Stage; 19] = [
         Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
@@ -65,6 +67,7 @@ impl Stage {
         Stage::PressureGradient,
         Stage::Integrate,
         Stage::Outlets,
+        Stage::Inlets,
         Stage::Guards,
     ];
 
@@ -81,6 +84,7 @@ impl Stage {
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
             Stage::Outlets => !scene.outlets.is_empty(),
+            Stage::Inlets => !scene.inlets.is_empty(),
             Stage::MoveWalls => scene.walls.iter().any(|w| w.motion.is_some()),
             Stage::NeighbourSearch
             | Stage::Predictor
@@ -127,6 +131,7 @@ impl Stage {
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
             Stage::Outlets => "outlets",
+            Stage::Inlets => "inlets",
             Stage::Guards => "guards",
         }
     }

@@ -53,6 +53,9 @@ pub struct Scene {
     /// Open boundaries: material that enters one of these regions is removed and counted.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outlets: Vec<Outlet>,
+    /// Steady feeds: material emitted across a segment at a prescribed velocity.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inlets: Vec<Inlet>,
     #[serde(default)]
     pub output: Output,
     #[serde(default)]
@@ -399,6 +402,23 @@ pub struct Outlet {
     /// The region, m.
     #[serde(rename = "box")]
     pub rect: Rect,
+}
+
+/// An inlet: a steady feed of material of thickness `thickness_m` entering at
+/// `velocity_m_s` across the segment from `origin_m` along the velocity's left normal (for a
+/// flow to +x the stream lies above `origin_m`). Rows of particles are emitted on the
+/// segment each time the last one has moved a spacing on, so the mass flux is ρ |u| h;
+/// material within a support radius downstream of the segment is held at the velocity.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Inlet {
+    #[serde(default)]
+    pub name: String,
+    /// Start of the segment, m.
+    pub origin_m: [f64; 2],
+    /// Velocity of the emitted material, m/s.
+    pub velocity_m_s: [f64; 2],
+    /// Thickness of the stream (the segment's length), m; a whole number of spacings.
+    pub thickness_m: f64,
 }
 
 /// Snapshot output.

@@ -291,6 +291,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     }
 
     check_outlets(&mut c, scene);
+    check_inlets(&mut c, scene);
 
     let mut names = HashSet::new();
     for (i, probe) in scene.probes.iter().enumerate() {
@@ -375,6 +376,44 @@ fn check_motion(c: &mut Checker, scene: &Scene, p: &str, m: &super::WallMotion) 
                         c.finite(&format!("{p}.centre_m.{k}"), *v);
                     }
                 }
+            }
+        }
+    }
+}
+
+/// An inlet: finite, slower than sound, a whole number of spacings thick, its segment
+/// inside the domain and outside every wall.
+fn check_inlets(c: &mut Checker, scene: &Scene) {
+    let (l, d, c0) = (scene.numerics.particle_spacing_m, &scene.domain, scene.numerics.sound_speed_m_s);
+    for (i, inlet) in scene.inlets.iter().enumerate() {
+        let p = format!("inlets.{i}");
+        let finite = (0..2).all(|k| c.finite(&format!("{p}.origin_m.{k}"), inlet.origin_m[k]))
+            & (0..2).all(|k| c.finite(&format!("{p}.velocity_m_s.{k}"), inlet.velocity_m_s[k]));
+        let speed = inlet.velocity_m_s[0].hypot(inlet.velocity_m_s[1]);
+        if finite && !(speed > 0.0 && speed < c0) {
+            c.fail(format!("{p}.velocity_m_s"), format!("the speed must be in (0, {c0}) m/s (c0), got {speed}"));
+        }
+        c.positive(&format!("{p}.thickness_m"), inlet.thickness_m);
+        let spacings = inlet.thickness_m / l;
+        if inlet.thickness_m > 0.0 && l > 0.0 && (spacings < 0.5 || (spacings - spacings.round()).abs() > 1e-6) {
+            c.fail(
+                format!("{p}.thickness_m"),
+                format!("must be a whole number of spacings (l = {l} m), got {spacings:.4} l"),
+            );
+        }
+        if !(finite && speed > 0.0 && inlet.thickness_m > 0.0 && l > 0.0 && spacings < 1e6) {
+            continue;
+        }
+        let solid = Solid::new(scene);
+        for q in crate::stages::inflow::row(inlet, l, 0.0) {
+            let inside = q[0] > d.min_m[0] && q[0] < d.max_m[0] && q[1] > d.min_m[1] && q[1] < d.max_m[1];
+            if !inside {
+                c.fail(&p, format!("the segment reaches ({:.4}, {:.4}) m, outside the domain", q[0], q[1]));
+                break;
+            }
+            if let Some(w) = solid.wall_at(q) {
+                c.fail(&p, format!("the segment crosses walls.{w} at ({:.4}, {:.4}) m", q[0], q[1]));
+                break;
             }
         }
     }

@@ -3,6 +3,7 @@
 
 pub mod collision;
 pub mod continuity_density;
+pub mod inflow;
 pub mod moment;
 pub mod mu_i;
 pub mod number_density;

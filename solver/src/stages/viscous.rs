@@ -105,6 +105,12 @@ impl Viscous {
         self.system.reorder_warm_start(order);
     }
 
+    /// Grows the implicit solve's warm start from `material` to `grown` particles (those
+    /// an inlet appended start from a zero increment).
+    pub fn extend_warm_start(&mut self, material: usize, grown: usize) {
+        self.system.extend_warm_start(material, grown);
+    }
+
     /// Carries the implicit solve's warm start past a removal of material particles.
     pub fn keep_warm_start(&mut self, keep: &[bool]) {
         self.system.keep_warm_start(keep);

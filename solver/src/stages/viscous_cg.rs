@@ -75,6 +75,13 @@ impl System {
         }
     }
 
+    /// Appends a zero warm start for the particles from `material` to `grown`.
+    pub fn extend_warm_start(&mut self, material: usize, grown: usize) {
+        if self.increment.len() == material {
+            self.increment.resize(grown, [0.0; 2]);
+        }
+    }
+
     /// Drops the warm start (the particle set changed or the solve was skipped).
     pub fn forget_warm_start(&mut self) {
         self.increment.clear();

@@ -433,14 +433,19 @@ pub fn lattice_bounds(scene: &Scene) -> LatticeBounds {
             }
         };
     }
-    let scan_cells = match solid.bounds() {
-        None => 0.0,
+    let (scan_cells, scanned) = match solid.bounds() {
+        None => (0.0, 0.0),
         Some((lo, hi)) => {
             let across = if scene.physics.periodic_x { d.max_m[0] - d.min_m[0] } else { hi[0] - lo[0] };
-            (points_in(across, l) + 2.0) * (points_in(hi[1] - lo[1], l) + 2.0)
+            let (nx, ny) = (points_in(across, l), points_in(hi[1] - lo[1], l));
+            // Each solid particle is a distinct scanned cell (the scan's index range spans
+            // at most three more points than the box holds, by the rounding of its ends).
+            ((nx + 2.0) * (ny + 2.0), (nx + 3.0) * (ny + 3.0))
         }
     };
-    LatticeBounds { material, solid: kept, scan_cells }
+    // Shapes that overlap (the short segments of a polygon drum, each padded along its
+    // tangent) count their common cells once per shape; the scan counts each once.
+    LatticeBounds { material, solid: kept.min(scanned), scan_cells }
 }
 
 #[cfg(test)]

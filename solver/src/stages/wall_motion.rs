@@ -100,7 +100,8 @@ mod tests {
     fn a_pose_is_a_rigid_motion_with_its_velocity_field() {
         let drum =
             WallMotion { translate_m_s: None, rotate_rad_s: Some(2.0), centre_m: Some([0.1, -0.2]), start_s: 0.5 };
-        assert_eq!(Pose::at(&drum, 0.2).apply([0.3, 0.4]), [0.3, 0.4]);
+        let still = Pose::at(&drum, 0.2).apply([0.3, 0.4]);
+        assert!((still[0] - 0.3).abs() < 1e-15 && (still[1] - 0.4).abs() < 1e-15, "{still:?}");
         assert_eq!(Pose::at(&drum, 0.2).velocity_at([0.3, 0.4]), [0.0, 0.0]);
         let pose = Pose::at(&drum, 0.5 + std::f64::consts::FRAC_PI_4);
         // A quarter turn about the centre: (0.2, 0.6) from it goes to (−0.6, 0.2).

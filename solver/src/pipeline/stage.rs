@@ -223,6 +223,13 @@ mod tests {
         assert!(named.contains(&"continuity_density".to_string()) && !named.contains(&"number_density".to_string()));
         assert!(named.contains(&"pressure_smoothing".to_string()) && named.contains(&"particle_collision".to_string()));
         assert!(!named.contains(&"free_surface".to_string()) && !named.contains(&"reorder_by_cell".to_string()));
+        let moving = StagePlan::for_scene(&scene(&[
+            "walls.0.motion={ translate_m_s = [0, 1] }",
+            "inlets=[{ origin_m = [-0.5, 0.0], velocity_m_s = [0.5, 0], thickness_m = 0.005 }]",
+        ]))
+        .names();
+        assert_eq!(moving.first().map(String::as_str), Some("move_walls"));
+        assert_eq!(moving[moving.len() - 2], "inlets");
     }
 
     #[test]

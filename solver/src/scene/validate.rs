@@ -401,7 +401,15 @@ fn check_inlets(c: &mut Checker, scene: &Scene) {
                 format!("must be a whole number of spacings (l = {l} m), got {spacings:.4} l"),
             );
         }
-        if !(finite && speed > 0.0 && inlet.thickness_m > 0.0 && l > 0.0 && spacings < 1e6) {
+        if !(finite && speed > 0.0 && inlet.thickness_m > 0.0 && l > 0.0) {
+            continue;
+        }
+        // The segment's far end first, so that its rows (checked below) stay in the domain.
+        let (_, across) = crate::stages::inflow::frame(inlet);
+        let end = [0, 1].map(|k| inlet.origin_m[k] + inlet.thickness_m * across[k]);
+        let within = |q: [f64; 2]| (0..2).all(|k| q[k] >= d.min_m[k] && q[k] <= d.max_m[k]);
+        if !within(inlet.origin_m) || !within(end) {
+            c.fail(&p, format!("the segment reaches ({:.4}, {:.4}) m, outside the domain", end[0], end[1]));
             continue;
         }
         let solid = Solid::new(scene);

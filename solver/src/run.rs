@@ -317,6 +317,7 @@ fn run_in_pool(
         stages: sim.stage_names(),
         particles,
         removed: removed_record(&sim),
+        emitted: (!sim.scene.inlets.is_empty()).then(|| emitted_record(&sim)),
         lattice: Some(sim.lattice),
         end_time_s: end,
         simulated_time_s: sim.state.time_s,
@@ -342,6 +343,22 @@ fn run_in_pool(
         serde_json::to_string_pretty(&manifest).expect("manifest serialises"),
     )?;
     Ok(manifest)
+}
+
+/// The manifest's record of what each inlet emitted.
+fn emitted_record(sim: &Simulation) -> Vec<crate::output::manifest::EmittedAt> {
+    let mass = sim.particle_mass_kg_per_m();
+    sim.scene
+        .inlets
+        .iter()
+        .zip(&sim.emissions.particles)
+        .enumerate()
+        .map(|(k, (inlet, &particles))| crate::output::manifest::EmittedAt {
+            inlet: if inlet.name.is_empty() { format!("inlets.{k}") } else { format!("inlets.{}", inlet.name) },
+            particles,
+            mass_kg_per_m: particles as f64 * mass,
+        })
+        .collect()
 }
 
 /// The manifest's record of removed material, None when nothing was removed.

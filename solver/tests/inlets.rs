@@ -38,4 +38,7 @@ fn an_inlet_emits_rho_u_h() {
     let (m, _) = run_scene(&short, "inlet-short", 2);
     assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
     assert!(m.stages.contains(&"inlets".to_string()) && m.stages.contains(&"outlets".to_string()));
+    // 0.05 s at 0.5 m/s is 5 spacings: the first row at once and 5 more, 4 particles each.
+    let emitted = m.emitted.as_ref().expect("the manifest lists what the inlets emitted");
+    assert_eq!((emitted[0].inlet.as_str(), emitted[0].particles), ("inlets.feed", 24));
 }

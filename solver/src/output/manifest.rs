@@ -104,6 +104,9 @@ pub struct Manifest {
     /// none was.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub removed: Option<Removed>,
+    /// Material the inlets emitted during the run, by inlet; absent without inlets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub emitted: Option<Vec<EmittedAt>>,
     #[serde(skip_deserializing, default = "no_lattice")]
     pub lattice: Option<LatticeConstants>,
     pub end_time_s: f64,
@@ -117,6 +120,15 @@ pub struct Manifest {
     pub probes: Vec<String>,
     pub started_unix_s: f64,
     pub finished_unix_s: f64,
+}
+
+/// Particles one inlet emitted.
+#[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
+pub struct EmittedAt {
+    /// `inlets.<name or index>`.
+    pub inlet: String,
+    pub particles: u64,
+    pub mass_kg_per_m: f64,
 }
 
 /// Material removed during a run.

@@ -13,6 +13,7 @@ macro_rules! stage_context {
 
 mod checks;
 mod corrector;
+mod inflow;
 mod integrate;
 mod neighbours;
 mod outflow;
@@ -20,7 +21,9 @@ mod predictor;
 mod pressure;
 mod rheology;
 mod stage;
+mod walls;
 
+pub use inflow::Emissions;
 pub use outflow::Removals;
 pub use stage::{Stage, StagePlan};
 
@@ -68,6 +71,8 @@ pub struct Simulation {
     pub last_kinetic_energy_j_per_m: f64,
     /// Material removed through the outlets and across the domain's edge.
     pub removals: Removals,
+    /// Material emitted by the inlets.
+    pub emissions: Emissions,
     plan: StagePlan,
     space: Space,
     solid: Solid,
@@ -106,6 +111,8 @@ pub struct Simulation {
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
     last_reorder_step: Option<u64>,
+    /// Walls with a prescribed motion (None: every wall stays put).
+    moving: Option<walls::MovingWalls>,
 }
 
 /// p = ρ g (y_top + l/2 − y) under the top particle of each lattice column (columns
@@ -189,6 +196,7 @@ impl Simulation {
             initial_hydrostatic_pressure(&mut state, density, gravity_normal);
         }
         let mass = density * l * l;
+        let moving = walls::MovingWalls::for_scene(scene, &state.position);
         let ke = kinetic_energy(&state, mass);
         let removals = Removals::new(state.material_count, scene.outlets.len());
         // The consistent gradient's memory starts at the overburden's ∇p = ρ g_y.
@@ -206,6 +214,7 @@ impl Simulation {
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
             removals,
+            emissions: Emissions::new(scene.inlets.len(), l, n),
             plan,
             space,
             solid: Solid::new(scene),
@@ -233,12 +242,14 @@ impl Simulation {
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
+            moving,
         }
     }
 
     /// Advances one step; `dt_cap` shortens it to land on an output time.
     pub fn step(&mut self, dt_cap: Option<f64>) -> Result<StepReport, GuardTrip> {
         self.remove_due_gates();
+        self.run(Stage::MoveWalls, Self::move_walls);
         self.refresh_neighbours();
 
         // Rheology at r^k, u^k, p^k.
@@ -264,6 +275,7 @@ impl Simulation {
         self.run(Stage::PressureGradient, |s| s.correct_velocity(dt));
         let moved = self.timed(Stage::Integrate, |s| s.integrate(dt));
         self.run(Stage::Outlets, Self::drain_outlets);
+        self.run(Stage::Inlets, |s| s.feed_inlets(dt));
         let compression = self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed))?;
 
         self.record_step(dt, limit, compression, moved.max_speed, viscous);

@@ -7,6 +7,8 @@ use crate::statistics::StageTime;
 /// One stage of the WC-MPS step. The order of the variants is the order of the step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
+    /// Solids of the moving walls put at their pose of the step's time (`walls.motion`).
+    MoveWalls,
     /// Relisting of the material particles by cell (`numerics.reorder_interval_steps`).
     ReorderByCell,
     /// The step's one neighbour list (a Verlet list, rebuilt when motion outgrows the skin).
@@ -39,13 +41,16 @@ pub enum Stage {
     Integrate,
     /// Removal of the material in an outlet or outside the domain (`[[outlets]]`).
     Outlets,
+    /// Rows of material emitted by the inlets, their buffers held (`[[inlets]]`).
+    Inlets,
     /// The runtime guards.
     Guards,
 }
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 17] = [
+    pub const ALL: [Stage; 19] = [
+        Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
         Stage::WallNoSlip,
@@ -62,6 +67,7 @@ impl Stage {
         Stage::PressureGradient,
         Stage::Integrate,
         Stage::Outlets,
+        Stage::Inlets,
         Stage::Guards,
     ];
 
@@ -78,6 +84,8 @@ impl Stage {
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
             Stage::Outlets => !scene.outlets.is_empty(),
+            Stage::Inlets => !scene.inlets.is_empty(),
+            Stage::MoveWalls => scene.walls.iter().any(|w| w.motion.is_some()),
             Stage::NeighbourSearch
             | Stage::Predictor
             | Stage::NumberDensity
@@ -94,6 +102,7 @@ impl Stage {
         let solver = scene.numerics.viscous_solver;
         match self {
             Stage::ReorderByCell => "reorder_by_cell",
+            Stage::MoveWalls => "move_walls",
             Stage::NeighbourSearch => "neighbour_search",
             Stage::WallNoSlip => "wall_no_slip",
             Stage::StrainRate => "strain_rate",
@@ -122,6 +131,7 @@ impl Stage {
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
             Stage::Outlets => "outlets",
+            Stage::Inlets => "inlets",
             Stage::Guards => "guards",
         }
     }
@@ -213,6 +223,13 @@ mod tests {
         assert!(named.contains(&"continuity_density".to_string()) && !named.contains(&"number_density".to_string()));
         assert!(named.contains(&"pressure_smoothing".to_string()) && named.contains(&"particle_collision".to_string()));
         assert!(!named.contains(&"free_surface".to_string()) && !named.contains(&"reorder_by_cell".to_string()));
+        let moving = StagePlan::for_scene(&scene(&[
+            "walls.0.motion={ translate_m_s = [0, 1] }",
+            "inlets=[{ origin_m = [-0.5, 0.0], velocity_m_s = [0.5, 0], thickness_m = 0.005 }]",
+        ]))
+        .names();
+        assert_eq!(moving.first().map(String::as_str), Some("move_walls"));
+        assert_eq!(moving[moving.len() - 2], "inlets");
     }
 
     #[test]

@@ -53,6 +53,9 @@ pub struct Scene {
     /// Open boundaries: material that enters one of these regions is removed and counted.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outlets: Vec<Outlet>,
+    /// Steady feeds: material emitted across a segment at a prescribed velocity.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inlets: Vec<Inlet>,
     #[serde(default)]
     pub output: Output,
     #[serde(default)]
@@ -337,6 +340,28 @@ pub struct Wall {
     /// A gate: the wall is removed at this time, s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub remove_at_s: Option<f64>,
+    /// A moving wall: the prescribed rigid motion of the wall and its particles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<WallMotion>,
+}
+
+/// Prescribed rigid motion of a wall, from `start_s` on (at rest before): a translation
+/// at `translate_m_s` or a rotation at `rotate_rad_s` (counter-clockwise positive) about
+/// `centre_m`. Exactly one of the two is given.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct WallMotion {
+    /// Translation velocity, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub translate_m_s: Option<[f64; 2]>,
+    /// Rotation rate, rad/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotate_rad_s: Option<f64>,
+    /// Centre of the rotation, m (required with `rotate_rad_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_m: Option<[f64; 2]>,
+    /// Time the motion starts, s.
+    #[serde(default)]
+    pub start_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
@@ -377,6 +402,23 @@ pub struct Outlet {
     /// The region, m.
     #[serde(rename = "box")]
     pub rect: Rect,
+}
+
+/// An inlet: a steady feed of material of thickness `thickness_m` entering at
+/// `velocity_m_s` across the segment from `origin_m` along the velocity's left normal (for a
+/// flow to +x the stream lies above `origin_m`). Rows of particles are emitted on the
+/// segment each time the last one has moved a spacing on, so the mass flux is ρ |u| h;
+/// material within a support radius downstream of the segment is held at the velocity.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Inlet {
+    #[serde(default)]
+    pub name: String,
+    /// Start of the segment, m.
+    pub origin_m: [f64; 2],
+    /// Velocity of the emitted material, m/s.
+    pub velocity_m_s: [f64; 2],
+    /// Thickness of the stream (the segment's length), m; a whole number of spacings.
+    pub thickness_m: f64,
 }
 
 /// Snapshot output.

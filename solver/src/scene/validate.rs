@@ -254,6 +254,9 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if let Some(t) = w.remove_at_s {
             c.range(&format!("{p}.remove_at_s"), t, 0.0, 1e5, false, false);
         }
+        if let Some(m) = &w.motion {
+            check_motion(&mut c, scene, &format!("{p}.motion"), m);
+        }
     }
 
     if scene.blocks.is_empty() {
@@ -288,6 +291,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     }
 
     check_outlets(&mut c, scene);
+    check_inlets(&mut c, scene);
 
     let mut names = HashSet::new();
     for (i, probe) in scene.probes.iter().enumerate() {
@@ -343,6 +347,86 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
 }
 
 /// Names valid in a file name or key: letters, digits, '_' and '-'.
+/// A wall's motion: one translation or one rotation (with its centre), finite, slower
+/// than sound, and not across a periodic x.
+fn check_motion(c: &mut Checker, scene: &Scene, p: &str, m: &super::WallMotion) {
+    c.range(&format!("{p}.start_s"), m.start_s, 0.0, 1e5, false, false);
+    if scene.physics.periodic_x {
+        c.fail(p, "moving walls are not supported with physics.periodic_x");
+    }
+    let c0 = scene.numerics.sound_speed_m_s;
+    match (m.translate_m_s, m.rotate_rad_s) {
+        (Some(_), Some(_)) => c.fail(p, "give either 'translate_m_s' or 'rotate_rad_s', not both"),
+        (None, None) => c.fail(p, "a motion needs 'translate_m_s' or 'rotate_rad_s'"),
+        (Some(v), None) => {
+            let ok = (0..2).all(|k| c.finite(&format!("{p}.translate_m_s.{k}"), v[k]));
+            if ok && v[0].hypot(v[1]) >= c0 {
+                c.fail(format!("{p}.translate_m_s"), format!("the wall must move slower than sound ({c0} m/s)"));
+            }
+            if m.centre_m.is_some() {
+                c.fail(format!("{p}.centre_m"), "only a rotation has a centre");
+            }
+        }
+        (None, Some(rate)) => {
+            c.range(&format!("{p}.rotate_rad_s"), rate, -1e4, 1e4, false, false);
+            match m.centre_m {
+                None => c.fail(format!("{p}.centre_m"), "a rotation needs its centre"),
+                Some(centre) => {
+                    for (k, v) in centre.iter().enumerate() {
+                        c.finite(&format!("{p}.centre_m.{k}"), *v);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// An inlet: finite, slower than sound, a whole number of spacings thick, its segment
+/// inside the domain and outside every wall.
+fn check_inlets(c: &mut Checker, scene: &Scene) {
+    let (l, d, c0) = (scene.numerics.particle_spacing_m, &scene.domain, scene.numerics.sound_speed_m_s);
+    for (i, inlet) in scene.inlets.iter().enumerate() {
+        let p = format!("inlets.{i}");
+        let finite = (0..2).all(|k| c.finite(&format!("{p}.origin_m.{k}"), inlet.origin_m[k]))
+            & (0..2).all(|k| c.finite(&format!("{p}.velocity_m_s.{k}"), inlet.velocity_m_s[k]));
+        let speed = inlet.velocity_m_s[0].hypot(inlet.velocity_m_s[1]);
+        if finite && !(speed > 0.0 && speed < c0) {
+            c.fail(format!("{p}.velocity_m_s"), format!("the speed must be in (0, {c0}) m/s (c0), got {speed}"));
+        }
+        c.positive(&format!("{p}.thickness_m"), inlet.thickness_m);
+        let spacings = inlet.thickness_m / l;
+        if inlet.thickness_m > 0.0 && l > 0.0 && (spacings < 0.5 || (spacings - spacings.round()).abs() > 1e-6) {
+            c.fail(
+                format!("{p}.thickness_m"),
+                format!("must be a whole number of spacings (l = {l} m), got {spacings:.4} l"),
+            );
+        }
+        if !(finite && speed > 0.0 && inlet.thickness_m > 0.0 && l > 0.0) {
+            continue;
+        }
+        // The segment's far end first, so that its rows (checked below) stay in the domain.
+        let (_, across) = crate::stages::inflow::frame(inlet);
+        let end = [0, 1].map(|k| inlet.origin_m[k] + inlet.thickness_m * across[k]);
+        let within = |q: [f64; 2]| (0..2).all(|k| q[k] >= d.min_m[k] && q[k] <= d.max_m[k]);
+        if !within(inlet.origin_m) || !within(end) {
+            c.fail(&p, format!("the segment reaches ({:.4}, {:.4}) m, outside the domain", end[0], end[1]));
+            continue;
+        }
+        let solid = Solid::new(scene);
+        for q in crate::stages::inflow::row(inlet, l, 0.0) {
+            let inside = q[0] > d.min_m[0] && q[0] < d.max_m[0] && q[1] > d.min_m[1] && q[1] < d.max_m[1];
+            if !inside {
+                c.fail(&p, format!("the segment reaches ({:.4}, {:.4}) m, outside the domain", q[0], q[1]));
+                break;
+            }
+            if let Some(w) = solid.wall_at(q) {
+                c.fail(&p, format!("the segment crosses walls.{w} at ({:.4}, {:.4}) m", q[0], q[1]));
+                break;
+            }
+        }
+    }
+}
+
 fn is_plain_name(name: &str) -> bool {
     !name.is_empty() && name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
 }

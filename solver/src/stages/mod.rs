@@ -3,6 +3,7 @@
 
 pub mod collision;
 pub mod continuity_density;
+pub mod inflow;
 pub mod moment;
 pub mod mu_i;
 pub mod number_density;
@@ -13,6 +14,7 @@ pub mod strain_rate;
 pub mod surface_points;
 pub mod viscous;
 pub mod viscous_cg;
+pub mod wall_motion;
 pub mod wall_velocity;
 
 use crate::kernel::LatticeConstants;

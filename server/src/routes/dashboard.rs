@@ -24,6 +24,8 @@ const CASES: &[(&str, &str)] = &[
     ("dam_break", include_str!("../../../cases/dam_break.toml")),
     ("incline_channel", include_str!("../../../cases/incline_channel.toml")),
     ("incline_periodic", include_str!("../../../cases/incline_periodic.toml")),
+    ("inclined_feed", include_str!("../../../cases/inclined_feed.toml")),
+    ("rotating_drum", include_str!("../../../cases/rotating_drum.toml")),
     ("silo", include_str!("../../../cases/silo.toml")),
     ("water_dam_break", include_str!("../../../cases/water_dam_break.toml")),
     ("hard/eta_5000", include_str!("../../../cases/hard/eta_5000.toml")),

@@ -159,11 +159,7 @@ impl Store {
 
     /// Inserts a queued job with its admission fields.
     pub async fn insert_with(&self, job: &NewJob, extras: &JobExtras) -> Result<(), sqlx::Error> {
-        const SQL: &str = "INSERT INTO jobs (id, owner, scene_name, scene_sha256, scene_json, state, \
-             submitted_at_ms, attempts, max_attempts, priority, solver_version, particles, particle_steps, \
-             sweep_id, sweep_index, sweep_point_json) \
-             VALUES ($1, $2, $3, $4, $5, 'queued', $6, 0, $7, $8, $9, $10, $11, $12, $13, $14)";
-        on_pool!(self, pool => sqlx::query(SQL)
+        on_pool!(self, pool => sqlx::query(INSERT_SQL)
             .bind(&job.id)
             .bind(&job.owner)
             .bind(&job.scene_name)
@@ -178,6 +174,7 @@ impl Store {
             .bind(&extras.sweep_id)
             .bind(extras.sweep_index)
             .bind(&extras.sweep_point_json)
+            .bind(&extras.idempotency_key)
             .execute(pool)
             .await
             .map(|_| ()))

@@ -339,6 +339,9 @@ pub fn kinetic_energy(state: &State, mass: f64) -> f64 {
 
 /// Starts material particles at the hydrostatic pressure of the lattice column above
 /// them, so that the first rheology evaluation sees confinement instead of p = 0.
+/// (The paper's scheme keeps this start, and its bits; columns are keyed by rounding x/l,
+/// which at half-integer x/l can merge two lattice columns. The continuity density, which
+/// keeps its initial pressure for the whole run, starts from `overburden_pressure`.)
 fn initial_hydrostatic_pressure(state: &mut State, density: f64, gravity_normal: f64) {
     if gravity_normal == 0.0 {
         return;

@@ -41,14 +41,7 @@ pub fn corrected_with_threshold(
     gradient_coefficient: f64,
     min_eigenvalue: f64,
 ) -> [f64; 2] {
-    let [a, b, c] = moment.map(|m| m * gradient_coefficient);
-    let mean = 0.5 * (a + c);
-    let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-    if mean - spread < min_eigenvalue {
-        return linear;
-    }
-    let det = a * c - b * b;
-    [(c * linear[0] - b * linear[1]) / det, (a * linear[1] - b * linear[0]) / det]
+    try_corrected(linear, moment, gradient_coefficient, min_eigenvalue).unwrap_or(linear)
 }
 
 #[cfg(test)]

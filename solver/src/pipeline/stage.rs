@@ -1,7 +1,7 @@
 //! The stages a step can run, in step order, and the plan: which of them this scene's
 //! pipeline runs (decided once, when the `Simulation` is built) and the wall time of each.
 
-use crate::scene::{NoiseControl, NumberDensityForm, RheologyKind, Scene, ViscousSolver};
+use crate::scene::{NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousSolver};
 use crate::statistics::StageTime;
 
 /// One stage of the WC-MPS step. The order of the variants is the order of the step.
@@ -39,6 +39,8 @@ pub enum Stage {
     PressureGradient,
     /// u^{k+1}, r^{k+1}, wall collision and the step's reductions.
     Integrate,
+    /// Shifts r^{k+1} down the concentration gradient (`numerics.particle_shifting`).
+    ParticleShifting,
     /// Removal of the material in an outlet or outside the domain (`[[outlets]]`).
     Outlets,
     /// Rows of material emitted by the inlets, their buffers held (`[[inlets]]`).
@@ -49,7 +51,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 19] = [
+    pub const ALL: [Stage; 20] = [
         Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
@@ -66,6 +68,7 @@ impl Stage {
         Stage::WallPressure,
         Stage::PressureGradient,
         Stage::Integrate,
+        Stage::ParticleShifting,
         Stage::Outlets,
         Stage::Inlets,
         Stage::Guards,
@@ -81,6 +84,7 @@ impl Stage {
             Stage::ParticleCollision => scene.physics.particle_collision,
             Stage::FreeSurface => scene.physics.free_surface,
             Stage::SurfacePoints => scene.numerics.surface_points,
+            Stage::ParticleShifting => scene.numerics.particle_shifting == ParticleShifting::Fickian,
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
             Stage::Outlets => !scene.outlets.is_empty(),
@@ -133,6 +137,7 @@ impl Stage {
             }
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
+            Stage::ParticleShifting => "particle_shifting",
             Stage::Outlets => "outlets",
             Stage::Inlets => "inlets",
             Stage::Guards => "guards",

@@ -157,6 +157,17 @@ pub struct MuIParams {
     pub regularisation_alpha: f64,
 }
 
+/// Particle shifting after the integration (`stages/shifting.rs`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleShifting {
+    /// No shifting (the paper's scheme).
+    #[default]
+    None,
+    /// Fickian shifting (Lind et al. 2012) with the free-surface correction.
+    Fickian,
+}
+
 /// The pressure the rheology is confined by.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
@@ -277,6 +288,13 @@ pub struct Numerics {
     /// `consistent` pressure gradient: a pressure condition at free surfaces.
     #[serde(default, skip_serializing_if = "is_default")]
     pub surface_points: bool,
+    /// Particle shifting after the integration: `none` (the paper's) or `fickian` (down
+    /// the concentration gradient, only along the surface at free surfaces).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub particle_shifting: ParticleShifting,
+    /// A of the `fickian` shift δr = −A l |u| Δt ∇C.
+    #[serde(default = "default_shifting_coefficient", skip_serializing_if = "is_default_shifting_coefficient")]
+    pub shifting_coefficient: f64,
     /// δ of the density-diffusion term of the `continuity` number density (0: none).
     #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
     pub density_diffusion: f64,
@@ -614,6 +632,14 @@ fn is_default_regularisation_alpha(value: &f64) -> bool {
 
 fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
+}
+
+fn default_shifting_coefficient() -> f64 {
+    2.0
+}
+
+fn is_default_shifting_coefficient(value: &f64) -> bool {
+    *value == default_shifting_coefficient()
 }
 
 fn default_density_diffusion() -> f64 {

@@ -10,6 +10,7 @@ pub mod number_density;
 pub mod outflow;
 pub mod pressure;
 pub mod pressure_gradient;
+pub mod shifting;
 pub mod strain_rate;
 pub mod surface_points;
 pub mod viscous;

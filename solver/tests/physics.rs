@@ -48,7 +48,7 @@ fn granular_layer_at_rest_stays_at_rest_with_hydrostatic_bed_pressure() {
 /// bulk within 5 % of tan θ (the same bound as the pressure, since μ = τ / p).
 #[test]
 fn periodic_incline_matches_the_analytic_steady_profile() {
-    assert_steady_incline("incline", &[]);
+    assert_steady_incline("incline", 24.5, &[]);
 }
 
 /// The partially regularised μ(I) (Barker & Gray 2017, `mu_i.law`) changes the curve only
@@ -57,14 +57,36 @@ fn periodic_incline_matches_the_analytic_steady_profile() {
 /// run must meet the same bounds, for the same reasons.
 #[test]
 fn periodic_incline_with_the_partially_regularised_law_matches_its_steady_profile() {
-    assert_steady_incline("incline-regularised", &["mu_i.law=\"partially_regularised\""]);
+    assert_steady_incline("incline-regularised", 24.5, &["mu_i.law=\"partially_regularised\""]);
 }
 
-/// Runs the incline at H/l = 10 to 3 s with `extra` overrides and checks the steady
-/// profile against the analytic one with the bounds of the test above.
-fn assert_steady_incline(label: &str, extra: &[&str]) {
+/// Particle shifting (`numerics.particle_shifting`, docs/method.md "Free-surface
+/// treatments") keeps the steeper incline at θ = 26° steady: with the paper's scheme its
+/// rows' pressures alternate, a low row slips once μ saturates, and the flow overshoots
+/// the analytic profile (L2 0.20 at 5 s, 0.22 at 6 s at H/l = 10; at H/l = 15 it runs
+/// away and leaves the domain at 9.8 s; docs/accuracy.md, "The steep incline").
+/// Reference: the analytic profile of docs/method.md §8 for θ = 26°; the bounds of the
+/// test above, for the same reasons, on the profile averaged over 5–6 s.
+#[test]
+fn particle_shifting_keeps_the_steeper_incline_on_its_steady_profile() {
+    let times = "probes.1.times_s=[5.0, 5.2, 5.4, 5.6, 5.8, 6.0]";
+    assert_incline_profile("incline-shifting", 26.0, 6.0, times, &["numerics.particle_shifting=\"fickian\""]);
+}
+
+/// Runs the incline at H/l = 10 to 3 s (at θ = `theta_deg`) with `extra` overrides and
+/// checks the steady profile against the analytic one with the bounds of the test above.
+fn assert_steady_incline(label: &str, theta_deg: f64, extra: &[&str]) {
     let times = "probes.1.times_s=[2.5, 2.6, 2.7, 2.8, 2.9, 3.0]";
-    let mut overrides = vec!["numerics.particle_spacing_m=0.0029", "time.end_s=3.0", times];
+    assert_incline_profile(label, theta_deg, 3.0, times, extra);
+}
+
+/// Runs the incline at H/l = 10 to `end_s` at θ = `theta_deg` with the late profile
+/// probe sampled at `times` and checks the profile averaged over those samples against
+/// the analytic one: velocity L2 under 10 %, pressure slope and bulk μ within 5 %.
+fn assert_incline_profile(label: &str, theta_deg: f64, end_s: f64, times: &str, extra: &[&str]) {
+    let end = format!("time.end_s={end_s}");
+    let slope = format!("physics.gravity.incline_deg={theta_deg}");
+    let mut overrides = vec!["numerics.particle_spacing_m=0.0029", end.as_str(), times, slope.as_str()];
     overrides.extend_from_slice(extra);
     let scene = load("incline_periodic.toml", &overrides);
     let (m, dir) = run_scene(&scene, label, 2);
@@ -73,7 +95,7 @@ fn assert_steady_incline(label: &str, extra: &[&str]) {
     let (cy, cu, cp, cmu) =
         (column(&h, "y_m"), column(&h, "u_m_s"), column(&h, "pressure_pa"), column(&h, "friction_mu"));
 
-    let theta: f64 = 24.5f64.to_radians();
+    let theta: f64 = theta_deg.to_radians();
     let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
     let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
     let analytic = |y: f64| {

@@ -635,7 +635,7 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
 }
 
 fn default_shifting_coefficient() -> f64 {
-    2.0
+    0.5
 }
 
 fn is_default_shifting_coefficient(value: &f64) -> bool {

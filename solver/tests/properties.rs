@@ -13,7 +13,8 @@ use proptest::prelude::*;
 /// probe, and a wall_force probe on the floor. With `floor_speed` the floor translates
 /// along x at that speed (a moving wall), with `feed_speed` an `[[inlets]]` segment 2 l
 /// thick feeds material along the floor from x = −0.25 m. `law` is the μ(I) curve
-/// (`mu_i.law`) where the rheology is μ(I).
+/// (`mu_i.law`) where the rheology is μ(I); with `shifting` the scene names the particle
+/// shifting stage (`numerics.particle_shifting = "fickian"`).
 #[allow(clippy::too_many_arguments)]
 fn scene_text(
     l: f64,
@@ -27,6 +28,7 @@ fn scene_text(
     floor_speed: Option<f64>,
     feed_speed: Option<f64>,
     law: &str,
+    shifting: bool,
 ) -> String {
     let c0 = c0_factor * (2.0 * 9.81 * height).sqrt();
     let rheology_table = match rheology {
@@ -52,6 +54,7 @@ density_kg_m3 = 2000.0
 particle_spacing_m = {l}
 sound_speed_m_s = {c0}
 courant = {courant}
+particle_shifting = "{shifting}"
 [time]
 end_s = 0.01
 [[walls]]
@@ -64,6 +67,7 @@ rect = {{ min_m = [{x0}, 0.0], max_m = [{x1}, {height}] }}
 snapshot_interval_s = 0
 {outlet_tables}
 {inlet_table}"#,
+        shifting = if shifting { "fickian" } else { "none" },
         x0 = -width / 2.0,
         x1 = width / 2.0,
         outlet_tables = match outlet {
@@ -98,8 +102,9 @@ proptest! {
         floor_speed in prop::option::of(-0.5f64..0.5),
         feed_speed in prop::option::of(0.1f64..1.0),
         law in prop::sample::select(vec!["paper", "partially_regularised"]),
+        shifting in any::<bool>(),
     ) {
-        let text = scene_text(l, width, height, c0_factor, courant, rheology, incline, outlet, floor_speed, feed_speed, law);
+        let text = scene_text(l, width, height, c0_factor, courant, rheology, incline, outlet, floor_speed, feed_speed, law, shifting);
         match load_scene_str(&text, SceneFormat::Toml, "random.toml", &[]) {
             Err(errors) => {
                 // Rejected: then every error names a key and says why.
@@ -114,6 +119,7 @@ proptest! {
                 prop_assert_eq!(m.stages.contains(&"inlets".to_string()), feed_speed.is_some());
                 let regularised = rheology == "mu_i" && law == "partially_regularised";
                 prop_assert_eq!(m.stages.contains(&"mu_i_rheology_partially_regularised".to_string()), regularised);
+                prop_assert_eq!(m.stages.contains(&"particle_shifting".to_string()), shifting);
                 if let Some(r) = &m.removed {
                     prop_assert!(r.particles <= m.particles.material as u64 && r.unplanned_fraction <= 1e-3, "{r:?}");
                 }
@@ -135,10 +141,11 @@ proptest! {
             "numerics.free_surface_beta", "guards.max_mach", "guards.max_unplanned_loss_fraction",
             "outlets.0.box.min_m.0", "walls.0.motion.start_s", "walls.0.motion.translate_m_s.0",
             "inlets.0.thickness_m", "inlets.0.velocity_m_s.0", "mu_i.regularisation_alpha",
+            "numerics.shifting_coefficient",
         ]),
         value in prop_oneof![Just(-1.0f64), Just(0.0), Just(1e9), Just(-1e-3), Just(f64::NAN)],
     ) {
-        let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0, Some(0.1), Some(0.1), Some(0.5), "paper");
+        let text = scene_text(0.004, 0.05, 0.04, 15.0, 0.25, "mu_i", 0.0, Some(0.1), Some(0.1), Some(0.5), "paper", false);
         let set = if value.is_nan() { format!("{key}=nan") } else { format!("{key}={value}") };
         let result = load_scene_str(&text, SceneFormat::Toml, "random.toml", std::slice::from_ref(&set));
         // mu_s = 0 is a valid (frictionless-static) value and courant = 1e9 is invalid, etc.:

@@ -188,6 +188,23 @@ fn moving_walls_and_inlets_name_their_bad_keys() {
 /// The friction law: an unknown law, an α outside (0, 2), an α the regularised branch is
 /// ill posed with, and an α given to the paper's law each name their key and say why.
 #[test]
+fn particle_shifting_errors_name_their_key() {
+    let e = errors_with(&["numerics.particle_shifting=\"lind\""]);
+    assert_names(&e, "numerics.particle_shifting", "");
+    let e = errors_with(&["numerics.particle_shifting=\"fickian\"", "numerics.shifting_coefficient=0.0"]);
+    assert_names(&e, "numerics.shifting_coefficient", "(0, 10]");
+    let e = errors_with(&["numerics.shifting_coefficient=1.0"]);
+    assert_names(&e, "numerics.shifting_coefficient", "fickian");
+    load_scene_str(
+        &base(),
+        SceneFormat::Toml,
+        "column_collapse.toml",
+        &["numerics.particle_shifting=\"fickian\"".into(), "numerics.shifting_coefficient=1.0".into()],
+    )
+    .expect("A = 1 with the shift named is valid");
+}
+
+#[test]
 fn friction_law_errors_name_their_key() {
     let e = errors_with(&["mu_i.law=\"smooth\""]);
     assert_names(&e, "mu_i.law", "");

@@ -635,11 +635,18 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
 }
 
 fn default_shifting_coefficient() -> f64 {
-    0.5
+    Numerics::default_shifting_coefficient()
 }
 
 fn is_default_shifting_coefficient(value: &f64) -> bool {
     *value == default_shifting_coefficient()
+}
+
+impl Numerics {
+    /// A of the `fickian` shift where the scene does not set it.
+    pub fn default_shifting_coefficient() -> f64 {
+        0.5
+    }
 }
 
 fn default_density_diffusion() -> f64 {

@@ -34,6 +34,19 @@ impl Space {
         }
         [dx, b[1] - a[1]]
     }
+
+    /// Puts a point that left a periodic strip through one end back in through the other.
+    #[inline(always)]
+    pub fn wrap(&self, p: &mut [f64; 2]) {
+        if let Some(period) = self.period_x_m {
+            let xmin = self.min_m[0];
+            if p[0] < xmin {
+                p[0] += period;
+            } else if p[0] >= xmin + period {
+                p[0] -= period;
+            }
+        }
+    }
 }
 
 /// Smallest and largest coordinates of the points, m.

@@ -78,14 +78,7 @@ pub fn integrate(
                 let p = &mut pos[k];
                 p[0] += new[0] * dt;
                 p[1] += new[1] * dt;
-                if let Some(per) = s.space.period_x_m {
-                    let xmin = s.space.min_m[0];
-                    if p[0] < xmin {
-                        p[0] += per;
-                    } else if p[0] >= xmin + per {
-                        p[0] -= per;
-                    }
-                }
+                s.space.wrap(p);
                 let mut u = new;
                 // Wall collision: a particle that ended below a wall surface (closer than
                 // half a spacing to the wall particles) is put back on the surface and

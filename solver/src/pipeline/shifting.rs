@@ -34,14 +34,7 @@ impl Simulation {
         for (r, s) in self.state.position[..material].iter_mut().zip(&self.shift) {
             r[0] += s[0];
             r[1] += s[1];
-            if let Some(period) = space.period_x_m {
-                let xmin = space.min_m[0];
-                if r[0] < xmin {
-                    r[0] += period;
-                } else if r[0] >= xmin + period {
-                    r[0] -= period;
-                }
-            }
+            space.wrap(r);
         }
     }
 }

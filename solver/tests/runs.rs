@@ -152,22 +152,32 @@ fn an_inviscid_scene_without_probes_runs_no_viscous_and_no_probe_stage() {
 
 #[test]
 fn results_are_bitwise_identical_on_one_and_two_threads() {
-    // Reordering by cell every 20 steps, so the runs reorder several times.
-    let scene = load(
-        "column_collapse.toml",
-        &["time.end_s=0.02", "output.snapshot_interval_s=0.01", "numerics.reorder_interval_steps=20"],
-    );
-    let (m1, d1) = run_scene(&scene, "threads-1", 1);
-    let (m2, d2) = run_scene(&scene, "threads-2", 2);
-    assert!(m1.statistics.reorders > 1, "{} reorders", m1.statistics.reorders);
-    assert_eq!(m1.cost.threads, 1);
-    assert_eq!(m2.cost.threads, 2);
-    assert_eq!(m1.cost.steps, m2.cost.steps);
-    assert_eq!(m1.accuracy.final_kinetic_energy_j_per_m.to_bits(), m2.accuracy.final_kinetic_energy_j_per_m.to_bits());
-    for f in &m1.snapshots {
-        assert_eq!(std::fs::read(d1.join(f)).unwrap(), std::fs::read(d2.join(f)).unwrap(), "{f} differs");
-    }
-    for f in &m1.probes {
-        assert_eq!(std::fs::read(d1.join(f)).unwrap(), std::fs::read(d2.join(f)).unwrap(), "{f} differs");
+    // Reordering by cell every 20 steps, so the runs reorder several times; once with the
+    // paper's scheme and once with the particle-shifting stage (which moves particles after
+    // the integration from a pass of its own).
+    for (label, shifting) in [("plain", "none"), ("shifted", "fickian")] {
+        let shift = format!("numerics.particle_shifting=\"{shifting}\"");
+        let scene = load(
+            "column_collapse.toml",
+            &["time.end_s=0.02", "output.snapshot_interval_s=0.01", "numerics.reorder_interval_steps=20", &shift],
+        );
+        let (m1, d1) = run_scene(&scene, &format!("threads-1-{label}"), 1);
+        let (m2, d2) = run_scene(&scene, &format!("threads-2-{label}"), 2);
+        assert_eq!(m1.stages.contains(&"particle_shifting".to_string()), shifting == "fickian");
+        assert!(m1.statistics.reorders > 1, "{} reorders", m1.statistics.reorders);
+        assert_eq!(m1.cost.threads, 1);
+        assert_eq!(m2.cost.threads, 2);
+        assert_eq!(m1.cost.steps, m2.cost.steps);
+        assert_eq!(
+            m1.accuracy.final_kinetic_energy_j_per_m.to_bits(),
+            m2.accuracy.final_kinetic_energy_j_per_m.to_bits(),
+            "{label}"
+        );
+        for f in &m1.snapshots {
+            assert_eq!(std::fs::read(d1.join(f)).unwrap(), std::fs::read(d2.join(f)).unwrap(), "{label}: {f} differs");
+        }
+        for f in &m1.probes {
+            assert_eq!(std::fs::read(d1.join(f)).unwrap(), std::fs::read(d2.join(f)).unwrap(), "{label}: {f} differs");
+        }
     }
 }

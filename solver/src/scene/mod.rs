@@ -5,9 +5,14 @@
 
 mod load;
 mod locate;
+mod numerics;
 mod validate;
 
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
+pub use numerics::{
+    ConfiningPressure, NumberDensityForm, Numerics, ParticleShifting, PressureGradient, StrainRateGradient,
+    ViscosityMean, ViscousSolver, WallNoSlip,
+};
 pub use validate::{SceneError, SceneErrors};
 
 /// Parses TOML text into a JSON tree (for files that share the scene's TOML dialect,
@@ -157,28 +162,6 @@ pub struct MuIParams {
     pub regularisation_alpha: f64,
 }
 
-/// Particle shifting after the integration (`stages/shifting.rs`).
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ParticleShifting {
-    /// No shifting (the paper's scheme).
-    #[default]
-    None,
-    /// Fickian shifting (Lind et al. 2012) with the free-surface correction.
-    Fickian,
-}
-
-/// The pressure the rheology is confined by.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ConfiningPressure {
-    /// The particle's own pressure (the paper's), the Shepard mean where it is 0.
-    #[default]
-    Own,
-    /// The kernel-weighted (Shepard) mean of the neighbourhood, the particle included.
-    NeighbourhoodMean,
-}
-
 /// Which μ(I) curve the rheology uses.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
@@ -224,147 +207,6 @@ impl Default for CollisionParams {
     fn default() -> Self {
         Self { distance_spacings: default_collision_distance(), restitution: default_restitution() }
     }
-}
-
-/// Numerical settings.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Numerics {
-    /// Initial particle spacing l, m.
-    pub particle_spacing_m: f64,
-    /// Support radius over spacing, re/l.
-    #[serde(default = "default_support_ratio")]
-    pub support_ratio: f64,
-    /// Artificial speed of sound c0, m/s.
-    pub sound_speed_m_s: f64,
-    /// Courant number C of the acoustic limit Δt < C l / c0.
-    #[serde(default = "default_courant")]
-    pub courant: f64,
-    /// Fixed time step, s; absent means automatic.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_s: Option<f64>,
-    /// How the viscous term is advanced: `implicit`, `substep`, `explicit`, or
-    /// `explicit_corrector` (explicit, fused into the pressure corrector's pass).
-    #[serde(default)]
-    pub viscous_solver: ViscousSolver,
-    /// Pair viscosity between two particles: `arithmetic` or `harmonic` mean.
-    #[serde(default)]
-    pub viscosity_mean: ViscosityMean,
-    /// Relative residual at which the implicit viscous solve stops.
-    #[serde(default = "default_cg_tolerance")]
-    pub cg_tolerance: f64,
-    /// Iteration cap of the implicit viscous solve.
-    #[serde(default = "default_cg_max_iterations")]
-    pub cg_max_iterations: u32,
-    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka), `symmetric`, or `corrected` (first-order consistent linear part).
-    #[serde(default)]
-    pub pressure_gradient: PressureGradient,
-    /// Velocity gradient of the strain rate: `plain` MPS gradient or `corrected` by the
-    /// inverse moment matrix (exact for a linear velocity field on any arrangement).
-    #[serde(default)]
-    pub strain_rate_gradient: StrainRateGradient,
-    /// The pressure μ(I) is confined by: a particle's `own` (the Shepard mean only at
-    /// p = 0), or the `neighbourhood_mean` (Shepard) for every particle.
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub confining_pressure: ConfiningPressure,
-    /// Free-surface threshold β of n* < β n0.
-    #[serde(default = "default_beta")]
-    pub free_surface_beta: f64,
-    /// Refuse scenes with more particles than this.
-    #[serde(default = "default_max_particles")]
-    pub max_particles: u64,
-    /// Material particles are reordered by cell (row by row on a grid of spacing l) at the
-    /// first list build at least this many steps after the last reordering (0: never), so
-    /// that neighbours stay close in memory as the flow mixes the particles.
-    #[serde(default = "default_reorder_interval_steps")]
-    pub reorder_interval_steps: u32,
-    /// How n* is found: `summation` (the kernel sum, the paper's) or `continuity`.
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub number_density: NumberDensityForm,
-    /// Solids' velocity in the viscous and strain-rate operators: `mirrored` (the whole
-    /// velocity, Adami et al. 2012) or `tangential` (only the component along the wall).
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub wall_no_slip: WallNoSlip,
-    /// Surface points (p = 0 half a spacing outside the outer surface layer) read by the
-    /// `consistent` pressure gradient: a pressure condition at free surfaces.
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub surface_points: bool,
-    /// Particle shifting after the integration: `none` (the paper's) or `fickian` (down
-    /// the concentration gradient, only along the surface at free surfaces).
-    #[serde(default, skip_serializing_if = "is_default")]
-    pub particle_shifting: ParticleShifting,
-    /// A of the `fickian` shift δr = −A l |u| Δt ∇C.
-    #[serde(default = "default_shifting_coefficient", skip_serializing_if = "is_default_shifting_coefficient")]
-    pub shifting_coefficient: f64,
-    /// δ of the density-diffusion term of the `continuity` number density (0: none).
-    #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
-    pub density_diffusion: f64,
-}
-
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ViscousSolver {
-    #[default]
-    Implicit,
-    Substep,
-    Explicit,
-    /// Explicit, evaluated in the pressure corrector's neighbour pass at the predicted
-    /// positions from the gravity-predicted velocities ũ: one pass instead of two, for
-    /// fluids whose viscous increment is small against the pressure one (water).
-    ExplicitCorrector,
-}
-
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ViscosityMean {
-    Arithmetic,
-    #[default]
-    Harmonic,
-}
-
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum PressureGradient {
-    #[default]
-    MinPressure,
-    Symmetric,
-    /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
-    Corrected,
-    /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
-    /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
-    /// form where the neighbourhood is too one-sided to invert).
-    Consistent,
-}
-
-/// What a no-slip wall's solid particles carry into the viscous and strain-rate operators.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum WallNoSlip {
-    /// The negative of the material's velocity: the profile mirrored about the surface.
-    #[default]
-    Mirrored,
-    /// Only the tangential component mirrored, the normal one the material's: no normal
-    /// viscous stress at the wall, as ∂u_n/∂n = 0 at an incompressible no-slip wall.
-    Tangential,
-}
-
-/// How the number density n* that the equation of state reads is found.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum NumberDensityForm {
-    /// The kernel sum n_i = Σ_j w_ij at r* (Eq. 10, the paper's).
-    #[default]
-    Summation,
-    /// The continuity equation dn/dt = −n ∇·u with density diffusion: a particle at a
-    /// free surface keeps its compression (docs/method.md, "Free-surface treatments").
-    Continuity,
-}
-
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum StrainRateGradient {
-    #[default]
-    Plain,
-    Corrected,
 }
 
 /// Simulated time span.
@@ -607,21 +449,6 @@ fn default_collision_distance() -> f64 {
 fn default_restitution() -> f64 {
     0.2
 }
-fn default_support_ratio() -> f64 {
-    4.0
-}
-fn default_courant() -> f64 {
-    0.25
-}
-fn default_cg_tolerance() -> f64 {
-    1e-6
-}
-fn default_cg_max_iterations() -> u32 {
-    500
-}
-fn default_beta() -> f64 {
-    0.97
-}
 fn default_regularisation_alpha() -> f64 {
     crate::stages::well_posedness::DEFAULT_ALPHA
 }
@@ -630,39 +457,10 @@ fn is_default_regularisation_alpha(value: &f64) -> bool {
     *value == default_regularisation_alpha()
 }
 
-fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+pub(super) fn is_default<T: Default + PartialEq>(value: &T) -> bool {
     *value == T::default()
 }
 
-fn default_shifting_coefficient() -> f64 {
-    Numerics::default_shifting_coefficient()
-}
-
-fn is_default_shifting_coefficient(value: &f64) -> bool {
-    *value == default_shifting_coefficient()
-}
-
-impl Numerics {
-    /// A of the `fickian` shift where the scene does not set it.
-    pub fn default_shifting_coefficient() -> f64 {
-        0.5
-    }
-}
-
-fn default_density_diffusion() -> f64 {
-    0.3
-}
-
-fn is_default_density_diffusion(value: &f64) -> bool {
-    *value == default_density_diffusion()
-}
-
-fn default_reorder_interval_steps() -> u32 {
-    100
-}
-fn default_max_particles() -> u64 {
-    2_000_000
-}
 fn default_snapshot_interval() -> f64 {
     0.05
 }

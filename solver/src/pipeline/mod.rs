@@ -109,12 +109,10 @@ pub struct Simulation {
     surface_points: Vec<[f64; 2]>,
     /// Each material particle's last ∇p of the `consistent` gradient, Pa/m.
     pressure_gradient_memory: Vec<[f64; 2]>,
-    /// Kernel sum and ∇C of the particle-shifting stage.
+    /// Kernel sum, ∇C (and ∇n with the continuity density) of the particle-shifting stage.
     shift_concentration: Vec<crate::stages::shifting::Concentration>,
     /// δr of the particle-shifting stage, m.
     shift: Vec<[f64; 2]>,
-    /// ∇n of the particle-shifting stage's continuity-density correction, 1/m.
-    shift_kernel_gradient: Vec<[f64; 2]>,
     last_max_acceleration: f64,
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
@@ -249,7 +247,6 @@ impl Simulation {
             surface_points: Vec::new(),
             shift_concentration: Vec::new(),
             shift: Vec::new(),
-            shift_kernel_gradient: Vec::new(),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,

@@ -12,8 +12,9 @@ impl Simulation {
         let material = self.state.material_count;
         let ctx = stage_context!(self);
         let position = &self.state.position;
+        let continuity = self.scene.numerics.number_density == NumberDensityForm::Continuity;
         self.shift_concentration.resize(material, Concentration::default());
-        shifting::concentration(&ctx, position, &mut self.shift_concentration);
+        shifting::concentration(&ctx, position, continuity, &mut self.shift_concentration);
         let settings = ShiftSettings {
             coefficient: self.scene.numerics.shifting_coefficient,
             dt,
@@ -22,11 +23,9 @@ impl Simulation {
         self.shift.resize(material, [0.0; 2]);
         let velocity = &self.state.velocity[..material];
         shifting::shifts(&ctx, &settings, position, velocity, &self.shift_concentration, &mut self.shift);
-        if self.scene.numerics.number_density == NumberDensityForm::Continuity {
-            self.shift_kernel_gradient.resize(material, [0.0; 2]);
-            shifting::kernel_sum_gradient(&ctx, position, &mut self.shift_kernel_gradient);
+        if continuity {
             for i in 0..material {
-                let (g, s) = (self.shift_kernel_gradient[i], self.shift[i]);
+                let (g, s) = (self.shift_concentration[i].kernel_sum_gradient, self.shift[i]);
                 self.state.number_density[i] += g[0] * s[0] + g[1] * s[1];
             }
         }

@@ -23,27 +23,44 @@ use rayon::prelude::*;
 /// Largest shift of one step, in spacings.
 pub const MAX_SHIFT_SPACINGS: f64 = 0.1;
 
-/// The concentration of each material particle: its kernel sum and ∇C (1/m).
+/// The concentration of each material particle: its kernel sum, ∇C (1/m) and, where
+/// asked, ∇n_i (1/m), the first-order change of its kernel sum with its own position (for
+/// the continuity density's correction; zero where not asked).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Concentration {
     pub kernel_sum: f64,
     pub gradient: [f64; 2],
+    pub kernel_sum_gradient: [f64; 2],
 }
 
-/// Kernel sum and concentration gradient of particles `0..out.len()` at `position`.
-pub fn concentration(ctx: &StageContext, position: &[[f64; 2]], out: &mut [Concentration]) {
+/// Kernel sum, concentration gradient and, with `with_kernel_sum_gradient`, ∇n_i of
+/// particles `0..out.len()` at `position`, in one neighbour pass.
+pub fn concentration(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    with_kernel_sum_gradient: bool,
+    out: &mut [Concentration],
+) {
     let re = ctx.support_radius();
     let coef = ctx.lattice.gradient_coefficient();
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, slot) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
-            let (mut n, mut g) = (0.0, [0.0; 2]);
+            let (mut n, mut g, mut gn) = (0.0, [0.0; 2], [0.0; 2]);
             for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), re, |p| {
                 n += p.w;
                 g[0] += p.d[0] * p.w_over_r2;
                 g[1] += p.d[1] * p.w_over_r2;
+                // w = (1 − r/re)³: ∂w/∂r_i = 3 (1 − r/re)² (r_j − r_i) / (re r) for r < re.
+                if with_kernel_sum_gradient && p.w > 0.0 {
+                    let r = p.r2.sqrt();
+                    let q = 1.0 - r / re;
+                    let s = 3.0 * q * q / (re * r);
+                    gn[0] += s * p.d[0];
+                    gn[1] += s * p.d[1];
+                }
             });
-            *slot = Concentration { kernel_sum: n, gradient: [coef * g[0], coef * g[1]] };
+            *slot = Concentration { kernel_sum: n, gradient: [coef * g[0], coef * g[1]], kernel_sum_gradient: gn };
         }
     });
 }
@@ -114,29 +131,6 @@ pub fn shifts(
     });
 }
 
-/// ∇n_i, the first-order change of the kernel sum of particles `0..out.len()` with their
-/// own position (1/m), for the continuity density's correction.
-pub fn kernel_sum_gradient(ctx: &StageContext, position: &[[f64; 2]], out: &mut [[f64; 2]]) {
-    let re = ctx.support_radius();
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-        for (k, slot) in chunk.iter_mut().enumerate() {
-            let i = c * CHUNK + k;
-            let mut g = [0.0; 2];
-            for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), re, |p| {
-                // w = (1 − r/re)³: ∂w/∂r_i = 3 (1 − r/re)² (r_j − r_i) / (re r) for r < re.
-                if p.w > 0.0 {
-                    let r = p.r2.sqrt();
-                    let q = 1.0 - r / re;
-                    let s = 3.0 * q * q / (re * r);
-                    g[0] += s * p.d[0];
-                    g[1] += s * p.d[1];
-                }
-            });
-            *slot = g;
-        }
-    });
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,15 +158,15 @@ mod tests {
         let lattice = LatticeConstants::new(L, re);
         let ctx = StageContext { lattice: &lattice, space, neighbours: &list };
         let mut c = vec![Concentration::default(); position.len()];
-        concentration(&ctx, position, &mut c);
+        concentration(&ctx, position, false, &mut c);
         let settings = ShiftSettings { coefficient: 2.0, dt: 1e-3, surface_kernel_sum: 0.97 * lattice.n0 };
         let mut out = vec![[0.0; 2]; position.len()];
         shifts(&ctx, &settings, position, velocity, &c, &mut out);
         (c, out)
     }
 
-    fn index(rows: i32, i: i32, j: i32) -> usize {
-        let _ = rows;
+    /// Index in `block` of the particle in column i (−10..=10) of row j (0 at the top).
+    fn index(i: i32, j: i32) -> usize {
         (j * 21 + i + 10) as usize
     }
 
@@ -183,7 +177,7 @@ mod tests {
         let rows = 15;
         let mut position = block(rows);
         let velocity = vec![[1.0, 0.0]; position.len()];
-        let centre = index(rows, 0, 7);
+        let centre = index(0, 7);
         let (_, still) = shifts_of(&position, &velocity);
         assert!(still[centre][0].hypot(still[centre][1]) < 1e-15, "{:?}", still[centre]);
         position[centre][1] += 0.3 * L;
@@ -206,7 +200,7 @@ mod tests {
         let velocity = vec![[1.0, 0.0]; position.len()];
         let (c, s) = shifts_of(&position, &velocity);
         for j in 0..5 {
-            let i = index(rows, 0, j);
+            let i = index(0, j);
             // re = 4 l cuts the kernels of the top three rows.
             if j < 3 {
                 assert!(c[i].gradient[1] < -1e-3 / L, "row {j}: the cut kernel leans inwards");
@@ -220,7 +214,7 @@ mod tests {
     fn the_kernel_sum_gradient_is_the_derivative_of_the_kernel_sum() {
         let rows = 9;
         let mut position = block(rows);
-        let i = index(rows, 1, 4);
+        let i = index(1, 4);
         position[i] = [position[i][0] + 0.17 * L, position[i][1] - 0.11 * L];
         let re = 4.0 * L;
         let space = Space { period_x_m: None, min_m: [-1.0, -1.0] };
@@ -228,8 +222,9 @@ mod tests {
         list.build(&position, position.len(), position.len(), re, space);
         let lattice = LatticeConstants::new(L, re);
         let ctx = StageContext { lattice: &lattice, space, neighbours: &list };
-        let mut g = vec![[0.0; 2]; position.len()];
-        kernel_sum_gradient(&ctx, &position, &mut g);
+        let mut c = vec![Concentration::default(); position.len()];
+        concentration(&ctx, &position, true, &mut c);
+        let g: Vec<[f64; 2]> = c.iter().map(|c| c.kernel_sum_gradient).collect();
         let sum_at = |p: [f64; 2]| {
             (0..position.len())
                 .filter(|&j| j != i)

@@ -468,6 +468,12 @@ function probeFigures(container, tables, analyticProfiles) {
         title: `Wall force (${name})`, xLabel: 't (s)', yLabel: 'force (N/m)',
         series: [{ name: 'F x', points: over('force_x_n_per_m') }, { name: 'F y', points: over('force_y_n_per_m'), dashed: true }],
       }, time.length));
+    } else if (t.header.includes('rms_normal_velocity_m_s')) {
+      container.appendChild(probeFigure(name, 'normal_velocity', {
+        title: `Bed-normal velocity (${name})`, xLabel: 't (s)', yLabel: 'v (m/s)',
+        series: [{ name: 'rms v', points: over('rms_normal_velocity_m_s') },
+          { name: 'largest |v|', points: over('max_normal_velocity_m_s'), dashed: true }],
+      }, time.length));
     } else if (t.header.includes('u_m_s') && t.header.includes('y_m')) {
       profiles.push({ name, t });
     } else if (t.header.includes('surface_y_m')) {

@@ -62,7 +62,14 @@ impl ProbeRecorder {
 
     /// Whether the probe is a time series: one row per sample, at `interval_s`.
     pub fn is_series(&self) -> bool {
-        matches!(self.probe.kind, ProbeKind::Front | ProbeKind::Energy | ProbeKind::Discharge | ProbeKind::WallForce)
+        matches!(
+            self.probe.kind,
+            ProbeKind::Front
+                | ProbeKind::Energy
+                | ProbeKind::Discharge
+                | ProbeKind::WallForce
+                | ProbeKind::NormalVelocity
+        )
     }
 
     /// Samples if the current time is due; returns whether a time series took a sample
@@ -189,6 +196,14 @@ impl ProbeRecorder {
                 let _ = writeln!(out, "{t},{},{}", f[0], f[1]);
                 self.last = vec![t, f[0], f[1]];
             }
+            ProbeKind::NormalVelocity => {
+                let v = &st.velocity[..material];
+                let sum_squares: f64 = v.iter().map(|u| u[1] * u[1]).sum();
+                let rms = if material > 0 { (sum_squares / material as f64).sqrt() } else { 0.0 };
+                let largest = v.iter().map(|u| u[1].abs()).fold(0.0, f64::max);
+                let _ = writeln!(out, "{t},{rms},{largest}");
+                self.last = vec![t, rms, largest];
+            }
             ProbeKind::FreeSurface => {
                 let bin = self.probe.bin_m.unwrap_or(2.0 * l);
                 let range = self.probe.x_range_m.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
@@ -229,6 +244,7 @@ fn header(kind: ProbeKind, sim: &Simulation) -> String {
         ProbeKind::FreeSurface => "time_s,x_m,surface_y_m".to_string(),
         ProbeKind::Discharge => "time_s,mass_kg_per_m,rate_kg_per_m_s,particles".to_string(),
         ProbeKind::WallForce => "time_s,force_x_n_per_m,force_y_n_per_m".to_string(),
+        ProbeKind::NormalVelocity => "time_s,rms_normal_velocity_m_s,max_normal_velocity_m_s".to_string(),
     };
     h.push('\n');
     h

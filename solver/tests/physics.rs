@@ -253,3 +253,38 @@ fn water_dam_break_front_follows_the_experiment_with_either_explicit_viscous_sch
         assert!((a - b).abs() <= l, "explicit {a:.4} m, explicit_corrector {b:.4} m (l = {l} m)");
     }
 }
+
+/// Slow flow in the ill-posed band of the paper's μ(I) (θ = 21.2°, I_θ = 0.0066 < 0.01937,
+/// Barker et al. 2015; docs/method.md "Well-posedness of μ(I)") stays steady and uniform:
+/// the `normal_velocity` probe's rms bed-normal velocity, zero in the steady state of the
+/// analytic profile, stays under 1 % of the analytic surface speed (0.025 m/s) over the
+/// second half of a 2 s run at H/l = 10. Measured 3.3e-5 m/s (0.13 %) in
+/// `studies/incline_ill_posed.toml`; an ill-posed growth (or the runaway of a steeper
+/// slope) would carry it past 1 % within a fraction of a second.
+#[test]
+fn slow_flow_in_the_ill_posed_band_stays_uniform() {
+    let scene = load(
+        "incline_periodic.toml",
+        &[
+            "physics.gravity.incline_deg=21.2",
+            "numerics.particle_spacing_m=0.0029",
+            "time.end_s=2.0",
+            "output.snapshot_interval_s=0",
+            "probes=[{ name = \"disturbance\", kind = \"normal_velocity\", interval_s = 0.02 }]",
+        ],
+    );
+    let (m, dir) = run_scene(&scene, "ill-posed-band", 2);
+    assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+    let (h, rows) = read_csv(&dir.join("probes/disturbance.csv"));
+    let (ct, cr, cm) =
+        (column(&h, "time_s"), column(&h, "rms_normal_velocity_m_s"), column(&h, "max_normal_velocity_m_s"));
+    assert!(rows.len() >= 100, "one row every 0.02 s: {} rows", rows.len());
+    let theta: f64 = 21.2f64.to_radians();
+    let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
+    let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
+    let surface = (2.0 / 3.0) * i_theta * (phi * theta.cos()).sqrt() * (H / d).powf(1.5) * (G * d).sqrt();
+    for r in rows.iter().filter(|r| r[ct] >= 1.0) {
+        assert!(r[cr] <= r[cm] && r[cr].is_finite(), "rms {} above the largest {}", r[cr], r[cm]);
+        assert!(r[cr] < 0.01 * surface, "t = {}: rms v {} m/s against a surface speed of {surface} m/s", r[ct], r[cr]);
+    }
+}

@@ -1,6 +1,7 @@
 //! Figures of merit of one run and errors against its reference: the analytic incline
 //! profile (docs/method.md §8, Eqs. 21–23), or the finest run / Richardson extrapolation for
-//! collapse runout and final height, with the 2D column-collapse scaling law.
+//! collapse runout and final height, with the 2D column-collapse scaling law; or, for the
+//! well-posedness of μ(I), the growth of the disturbance of a steady flow.
 
 use super::RunRecord;
 use grainflow_solver::scene::Scene;
@@ -19,6 +20,10 @@ pub enum Reference {
     /// Runout and summit of a collapse against the 2D experiments' scaling laws (Lube et
     /// al. 2005; Lajeunesse et al. 2005), for studies over the aspect ratio.
     ScalingLaw,
+    /// No reference value: the disturbance of a steady uniform incline (its bed-normal
+    /// velocity, from a `normal_velocity` probe), its growth rate and its late size, to
+    /// show against l whether the flow is well posed (Barker et al. 2015).
+    Disturbance,
 }
 
 /// A CSV file's header and its rows of numbers (rows that do not parse are skipped).
@@ -39,7 +44,38 @@ pub fn measure(reference: Reference, probe: Option<&str>, scene: &Scene, dir: &P
     match reference {
         Reference::InclineAnalytic => incline(scene, dir, probe.unwrap_or("profile")),
         Reference::Finest | Reference::ScalingLaw => collapse(scene, dir, probe.unwrap_or("surface")),
+        Reference::Disturbance => disturbance(dir, probe.unwrap_or("disturbance")),
     }
+}
+
+/// The disturbance of a `normal_velocity` probe: its rms over the last quarter of the run
+/// (m/s), its largest |v|, and the growth rate of its rms (1/s), the least-squares slope of
+/// ln(rms) against t over the second half (the first half holds the start from rest). An
+/// ill-posed flow grows, and grows faster the finer l (Barker et al. 2015, J. Fluid Mech.
+/// 779); a well-posed one settles at a size that falls with l.
+fn disturbance(dir: &Path, probe: &str) -> Vec<(String, f64)> {
+    let Some((h, rows)) = read_csv(&dir.join(format!("probes/{probe}.csv"))) else { return Vec::new() };
+    let (Some(ct), Some(cr), Some(cm)) =
+        (col(&h, "time_s"), col(&h, "rms_normal_velocity_m_s"), col(&h, "max_normal_velocity_m_s"))
+    else {
+        return Vec::new();
+    };
+    let end = rows.iter().map(|r| r[ct]).fold(f64::NEG_INFINITY, f64::max);
+    let late: Vec<&Vec<f64>> = rows.iter().filter(|r| r[ct] >= 0.75 * end).collect();
+    let fit: Vec<(f64, f64)> =
+        rows.iter().filter(|r| r[ct] >= 0.5 * end && r[cr] > 0.0).map(|r| (r[ct], r[cr].ln())).collect();
+    if late.is_empty() || fit.len() < 2 {
+        return Vec::new();
+    }
+    let n = fit.len() as f64;
+    let (mt, mv) = (fit.iter().map(|f| f.0).sum::<f64>() / n, fit.iter().map(|f| f.1).sum::<f64>() / n);
+    let rate = fit.iter().map(|(t, v)| (t - mt) * (v - mv)).sum::<f64>()
+        / fit.iter().map(|(t, _)| (t - mt).powi(2)).sum::<f64>();
+    vec![
+        ("disturbance_rms_m_s".into(), late.iter().map(|r| r[cr]).sum::<f64>() / late.len() as f64),
+        ("disturbance_max_m_s".into(), late.iter().map(|r| r[cm]).fold(0.0, f64::max)),
+        ("disturbance_growth_rate_1_s".into(), rate),
+    ]
 }
 
 /// Depth of the first block, m.
@@ -148,6 +184,13 @@ fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
 /// reference used (e.g. the Richardson-extrapolated values).
 pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord]) -> Vec<String> {
     let mut notes = Vec::new();
+    if reference == Reference::Disturbance {
+        notes.push(
+            "No reference value: the disturbance (rms bed-normal velocity) of each run, its late size and growth rate, against l."
+                .into(),
+        );
+        return notes;
+    }
     if reference == Reference::InclineAnalytic {
         notes.push(
             "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene."
@@ -206,4 +249,32 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
         }
     }
     notes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_disturbance_growth_rate_is_the_slope_of_its_log_over_the_second_half() {
+        let dir = std::env::temp_dir().join(format!("grainflow-disturbance-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("probes")).unwrap();
+        // rms = 1e-5 e^{2t} from t = 1 on (after a start that the fit must leave out).
+        let mut csv = String::from("time_s,rms_normal_velocity_m_s,max_normal_velocity_m_s\n");
+        for k in 0..=100 {
+            let t = k as f64 * 0.02;
+            let rms = if t < 1.0 { 1e-3 } else { 1e-5 * (2.0 * t).exp() };
+            csv.push_str(&format!("{t},{rms},{}\n", 3.0 * rms));
+        }
+        std::fs::write(dir.join("probes/disturbance.csv"), csv).unwrap();
+        let figures = disturbance(&dir, "disturbance");
+        let get = |name: &str| figures.iter().find(|(n, _)| n == name).map(|f| f.1).unwrap();
+        assert!((get("disturbance_growth_rate_1_s") - 2.0).abs() < 1e-9, "{figures:?}");
+        // The late size is the mean over t ≥ 1.5 s, the largest |v| its maximum there.
+        let late: Vec<f64> = (75..=100).map(|k| 1e-5 * (2.0 * k as f64 * 0.02).exp()).collect();
+        let mean = late.iter().sum::<f64>() / late.len() as f64;
+        assert!((get("disturbance_rms_m_s") / mean - 1.0).abs() < 1e-12);
+        assert!((get("disturbance_max_m_s") / (3.0 * 1e-5 * 4f64.exp()) - 1.0).abs() < 1e-12);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

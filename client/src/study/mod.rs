@@ -176,7 +176,7 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
             "  {:?} in {:.1} s; {}",
             manifest.status,
             manifest.cost.wall_time_s,
-            figures.iter().map(|(n, v)| format!("{n} = {v:.4}")).collect::<Vec<_>>().join(", ")
+            figures.iter().map(|(n, v)| format!("{n} = {}", report::format_figure(*v))).collect::<Vec<_>>().join(", ")
         );
         records.push(RunRecord {
             settings,

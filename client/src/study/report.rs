@@ -5,9 +5,17 @@ use super::{RunRecord, Study, plot};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// A figure as the report prints it: four decimals, or four significant digits for the
+/// small values (speeds in m/s, a disturbance) that four decimals would print as zero.
+pub fn format_figure(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-3 { format!("{v:.3e}") } else { format!("{v:.4}") }
+}
+
 /// The main error figure of a study's reference.
 pub fn primary_error(records: &[RunRecord]) -> Option<&'static str> {
-    ["velocity_l2_error", "runout_error"].into_iter().find(|name| records.iter().any(|r| r.figure(name).is_some()))
+    ["velocity_l2_error", "runout_error", "disturbance_rms_m_s"]
+        .into_iter()
+        .find(|name| records.iter().any(|r| r.figure(name).is_some()))
 }
 
 /// Least-squares slope of log(error) against log(l): the observed order of convergence.
@@ -55,7 +63,11 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
             r.status.clone(),
             format!("{:.5}", r.max_density_deviation),
         ]);
-        row.extend(figure_names.iter().map(|n| r.figure(n).map_or(String::new(), |v| format!("{v:.6}"))));
+        row.extend(figure_names.iter().map(|n| {
+            r.figure(n).map_or(String::new(), |v| {
+                if v != 0.0 && v.abs() < 1e-3 { format!("{v:.6e}") } else { format!("{v:.6}") }
+            })
+        }));
         csv.push_str(&row.join(","));
         csv.push('\n');
     }
@@ -81,11 +93,7 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
             r.particle_steps as f64,
             r.wall_time_s,
             r.status,
-            figure_names
-                .iter()
-                .map(|n| r.figure(n).map_or("–".into(), |v| format!("{v:.4}")))
-                .collect::<Vec<_>>()
-                .join(" | ")
+            figure_names.iter().map(|n| r.figure(n).map_or("–".into(), format_figure)).collect::<Vec<_>>().join(" | ")
         );
     }
     md.push('\n');

@@ -389,6 +389,10 @@ pub enum ProbeKind {
     Discharge,
     /// Force per unit depth the material exerts on a named wall (N/m, x and y) against time.
     WallForce,
+    /// Root mean square and largest |v| of the material's y velocity against time: on a
+    /// periodic incline (x along the bed) the disturbance of the steady uniform flow, whose
+    /// v is zero.
+    NormalVelocity,
 }
 
 /// Runtime guards: a tripped guard stops the run with a diagnosis.

@@ -35,6 +35,13 @@ pub(crate) fn read_csv(path: &Path) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
     Some((header, rows))
 }
 
+/// Least-squares slope of y against x through `points` (x, y).
+pub(crate) fn least_squares_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (mx, my) = (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
+    points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / points.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
+}
+
 fn col(h: &[String], name: &str) -> Option<usize> {
     h.iter().position(|c| c == name)
 }
@@ -67,10 +74,7 @@ fn disturbance(dir: &Path, probe: &str) -> Vec<(String, f64)> {
     if late.is_empty() || fit.len() < 2 {
         return Vec::new();
     }
-    let n = fit.len() as f64;
-    let (mt, mv) = (fit.iter().map(|f| f.0).sum::<f64>() / n, fit.iter().map(|f| f.1).sum::<f64>() / n);
-    let rate = fit.iter().map(|(t, v)| (t - mt) * (v - mv)).sum::<f64>()
-        / fit.iter().map(|(t, _)| (t - mt).powi(2)).sum::<f64>();
+    let rate = least_squares_slope(&fit);
     vec![
         ("disturbance_rms_m_s".into(), late.iter().map(|r| r[cr]).sum::<f64>() / late.len() as f64),
         ("disturbance_max_m_s".into(), late.iter().map(|r| r[cm]).fold(0.0, f64::max)),

@@ -28,9 +28,7 @@ pub fn observed_order(records: &[RunRecord], figure: &str) -> Option<f64> {
     if distinct < 2 {
         return None;
     }
-    let n = pts.len() as f64;
-    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    Some(pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>())
+    Some(super::metrics::least_squares_slope(&pts))
 }
 
 pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path, command: &str) -> std::io::Result<()> {

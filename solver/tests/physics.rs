@@ -96,16 +96,7 @@ fn assert_incline_profile(label: &str, theta_deg: f64, end_s: f64, times: &str, 
         (column(&h, "y_m"), column(&h, "u_m_s"), column(&h, "pressure_pa"), column(&h, "friction_mu"));
 
     let theta: f64 = theta_deg.to_radians();
-    let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
-    let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
-    let analytic = |y: f64| {
-        (2.0 / 3.0)
-            * i_theta
-            * (phi * theta.cos()).sqrt()
-            * (H / d).powf(1.5)
-            * (1.0 - (1.0 - y / H).powf(1.5))
-            * (G * d).sqrt()
-    };
+    let analytic = |y: f64| analytic_speed(theta_deg, y);
 
     // Average the samples of each bin over the sampled times.
     let mut bins: std::collections::BTreeMap<i64, Vec<&Vec<f64>>> = Default::default();
@@ -279,12 +270,23 @@ fn slow_flow_in_the_ill_posed_band_stays_uniform() {
     let (ct, cr, cm) =
         (column(&h, "time_s"), column(&h, "rms_normal_velocity_m_s"), column(&h, "max_normal_velocity_m_s"));
     assert!(rows.len() >= 100, "one row every 0.02 s: {} rows", rows.len());
-    let theta: f64 = 21.2f64.to_radians();
-    let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
-    let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
-    let surface = (2.0 / 3.0) * i_theta * (phi * theta.cos()).sqrt() * (H / d).powf(1.5) * (G * d).sqrt();
+    let surface = analytic_speed(21.2, H);
     for r in rows.iter().filter(|r| r[ct] >= 1.0) {
         assert!(r[cr] <= r[cm] && r[cr].is_finite(), "rms {} above the largest {}", r[cr], r[cm]);
         assert!(r[cr] < 0.01 * surface, "t = {}: rms v {} m/s against a surface speed of {surface} m/s", r[ct], r[cr]);
     }
+}
+
+/// The analytic steady speed (m/s) at height y (m) of the glass-bead layer of depth H on a
+/// slope of `theta_deg` (docs/method.md §8, Eqs. 21–23).
+fn analytic_speed(theta_deg: f64, y: f64) -> f64 {
+    let theta = theta_deg.to_radians();
+    let (mu_s, mu_2, i0, d, phi) = (0.38186, 0.64322, 0.279, 0.002, 0.6);
+    let i_theta = i0 * (theta.tan() - mu_s) / (mu_2 - theta.tan());
+    (2.0 / 3.0)
+        * i_theta
+        * (phi * theta.cos()).sqrt()
+        * (H / d).powf(1.5)
+        * (1.0 - (1.0 - y / H).powf(1.5))
+        * (G * d).sqrt()
 }

@@ -8,7 +8,12 @@ use std::path::Path;
 /// A figure as the report prints it: four decimals, or four significant digits for the
 /// small values (speeds in m/s, a disturbance) that four decimals would print as zero.
 pub fn format_figure(v: f64) -> String {
-    if v != 0.0 && v.abs() < 1e-3 { format!("{v:.3e}") } else { format!("{v:.4}") }
+    if is_small(v) { format!("{v:.3e}") } else { format!("{v:.4}") }
+}
+
+/// Whether fixed decimals would print `v` as (nearly) zero.
+fn is_small(v: f64) -> bool {
+    v != 0.0 && v.abs() < 1e-3
 }
 
 /// The main error figure of a study's reference.
@@ -62,9 +67,7 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
             format!("{:.5}", r.max_density_deviation),
         ]);
         row.extend(figure_names.iter().map(|n| {
-            r.figure(n).map_or(String::new(), |v| {
-                if v != 0.0 && v.abs() < 1e-3 { format!("{v:.6e}") } else { format!("{v:.6}") }
-            })
+            r.figure(n).map_or(String::new(), |v| if is_small(v) { format!("{v:.6e}") } else { format!("{v:.6}") })
         }));
         csv.push_str(&row.join(","));
         csv.push('\n');

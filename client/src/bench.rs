@@ -104,6 +104,15 @@ fn front_against_experiment(dir: &Path) -> Vec<(f64, f64, f64)> {
     out
 }
 
+/// 2 √(2 g H) of the scene's first block, H its height: twice the speed of a fall from
+/// the column's top.
+fn splash_bound(m: &Manifest) -> f64 {
+    let Ok(scene) = serde_json::from_value::<grainflow_solver::scene::Scene>(m.scene.clone()) else { return f64::NAN };
+    let g = scene.physics.gravity.as_ref().map_or(9.81, |g| g.magnitude_m_s2);
+    let (lo, hi) = scene.blocks.first().map_or(([0.0; 2], [0.0; 2]), |b| b.bounds());
+    2.0 * (2.0 * g * (hi[1] - lo[1])).sqrt()
+}
+
 pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
     let exe = match std::env::current_exe() {
         Ok(e) => e,
@@ -165,6 +174,13 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
                     m.cost.output_s,
                     100.0 * m.cost.output_s / m.cost.wall_time_s.max(1e-9)
                 );
+                if b.name == "water_dam_break_val2d" {
+                    println!(
+                        "  fastest particle {:.2} m/s (a particle thrown faster than 2 √(2 g H) = {:.2} m/s is a splash)",
+                        m.accuracy.max_speed_m_s,
+                        splash_bound(&m)
+                    );
+                }
                 for (t, sim, exp) in &front {
                     println!(
                         "  front at t = {t:.3} s: {sim:.3} m, experiment {exp:.3} m, error {:+.1} %",
@@ -178,7 +194,7 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
                 "wall_time_s": m.cost.wall_time_s, "particle_steps_per_second": m.cost.particle_steps_per_second,
                 "stepping_particle_steps_per_second": stepping_rate, "stage_seconds": stage_total,
                 "pair_interactions_per_second": pairs_per_s, "stages": m.cost.stages, "output_s": m.cost.output_s,
-                "peak_bytes_per_particle": mem, "front": front,
+                "peak_bytes_per_particle": mem, "front": front, "max_speed_m_s": m.accuracy.max_speed_m_s,
             }));
         }
     }

@@ -474,6 +474,12 @@ function probeFigures(container, tables, analyticProfiles) {
         series: [{ name: 'rms v', points: over('rms_normal_velocity_m_s') },
           { name: 'largest |v|', points: over('max_normal_velocity_m_s'), dashed: true }],
       }, time.length));
+    } else if (t.header.includes('max_density_deviation')) {
+      container.appendChild(probeFigure(name, 'compression', {
+        title: `Compression (${name})`, xLabel: 't (s)', yLabel: 'n/n0 − 1',
+        series: [{ name: 'largest |n/n0 − 1|', points: over('max_density_deviation') },
+          { name: 'largest n*/n0 − 1', points: over('max_compression'), dashed: true }],
+      }, time.length));
     } else if (t.header.includes('u_m_s') && t.header.includes('y_m')) {
       profiles.push({ name, t });
     } else if (t.header.includes('surface_y_m')) {

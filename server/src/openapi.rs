@@ -129,7 +129,7 @@ pub fn document() -> Value {
             }},
             "StreamMessage": {"type": "object", "description": "Tagged by `type`: state {job}, progress {progress}, probes {epoch, probes: [ProbeSeriesRows]}, final {job}. A watcher's first `probes` message holds every row so far; later ones the new rows.",
                 "properties": {"type": {"type": "string", "enum": ["state", "progress", "probes", "final"]}}},
-            "ProbeSeriesRows": {"type": "object", "description": "Rows start..start+len of one time-series probe (front, energy, discharge, wall_force, normal_velocity), one per CSV row of probes/<name>.csv; keep the first `start` rows and replace the rest. A changed epoch (a new attempt, or the run halved its rows past 2000) restarts every probe at 0. Non-finite values are null.",
+            "ProbeSeriesRows": {"type": "object", "description": "Rows start..start+len of one time-series probe (front, energy, discharge, wall_force, normal_velocity, compression), one per CSV row of probes/<name>.csv; keep the first `start` rows and replace the rest. A changed epoch (a new attempt, or the run halved its rows past 2000) restarts every probe at 0. Non-finite values are null.",
                 "properties": {
                     "name": {"type": "string"}, "kind": {"type": "string"},
                     "columns": {"type": "array", "items": {"type": "string"}, "description": "CSV header names with SI units, time_s first"},

@@ -24,6 +24,8 @@ pub struct ProbeRecorder {
     pub kind_name: String,
     /// A time-series probe's last row (one row per sample), for live viewers.
     pub last: Vec<f64>,
+    /// `compression`: the largest (n*/n0 − 1, |n/n0 − 1|) of the steps since the last sample.
+    interval_compression: (f64, f64),
 }
 
 /// Times the probe needs the run to land on exactly.
@@ -44,6 +46,7 @@ impl ProbeRecorder {
             columns: header.trim_end().split(',').map(str::to_string).collect(),
             kind_name: kind_name.unwrap_or_default(),
             last: Vec::new(),
+            interval_compression: (0.0, 0.0),
             interval_s: probe.interval_s.unwrap_or(sim.scene.time.end_s / 200.0),
             probe: times,
             rows: header,
@@ -69,6 +72,7 @@ impl ProbeRecorder {
                 | ProbeKind::Discharge
                 | ProbeKind::WallForce
                 | ProbeKind::NormalVelocity
+                | ProbeKind::Compression
         )
     }
 
@@ -78,6 +82,9 @@ impl ProbeRecorder {
         let t = sim.state.time_s;
         let eps = 1e-9;
         if self.is_series() {
+            let (compression, deviation) = sim.last_compression();
+            self.interval_compression.0 = self.interval_compression.0.max(compression);
+            self.interval_compression.1 = self.interval_compression.1.max(deviation);
             if t + eps >= self.next_sample_s {
                 self.sample(sim);
                 while self.next_sample_s <= t + eps {
@@ -204,6 +211,11 @@ impl ProbeRecorder {
                 let _ = writeln!(out, "{t},{rms},{largest}");
                 self.last = vec![t, rms, largest];
             }
+            ProbeKind::Compression => {
+                let (compression, deviation) = std::mem::take(&mut self.interval_compression);
+                let _ = writeln!(out, "{t},{compression},{deviation}");
+                self.last = vec![t, compression, deviation];
+            }
             ProbeKind::FreeSurface => {
                 let bin = self.probe.bin_m.unwrap_or(2.0 * l);
                 let range = self.probe.x_range_m.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
@@ -245,6 +257,7 @@ fn header(kind: ProbeKind, sim: &Simulation) -> String {
         ProbeKind::Discharge => "time_s,mass_kg_per_m,rate_kg_per_m_s,particles".to_string(),
         ProbeKind::WallForce => "time_s,force_x_n_per_m,force_y_n_per_m".to_string(),
         ProbeKind::NormalVelocity => "time_s,rms_normal_velocity_m_s,max_normal_velocity_m_s".to_string(),
+        ProbeKind::Compression => "time_s,max_compression,max_density_deviation".to_string(),
     };
     h.push('\n');
     h

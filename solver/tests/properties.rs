@@ -141,7 +141,7 @@ proptest! {
             "numerics.free_surface_beta", "guards.max_mach", "guards.max_unplanned_loss_fraction",
             "outlets.0.box.min_m.0", "walls.0.motion.start_s", "walls.0.motion.translate_m_s.0",
             "inlets.0.thickness_m", "inlets.0.velocity_m_s.0", "mu_i.regularisation_alpha",
-            "numerics.shifting_coefficient",
+            "numerics.shifting_coefficient", "numerics.artificial_viscosity",
         ]),
         value in prop_oneof![Just(-1.0f64), Just(0.0), Just(1e9), Just(-1e-3), Just(f64::NAN)],
     ) {
@@ -154,7 +154,12 @@ proptest! {
             let s = loaded.scene;
             // A loss fraction of 0, a motion from t = 0 and a floor moving along x slower
             // than sound (here −1, 0 or −0.001 m/s) are valid.
-            let zero_ok = ["mu_i.mu_s", "guards.max_unplanned_loss_fraction", "walls.0.motion.start_s"];
+            let zero_ok = [
+                "mu_i.mu_s",
+                "guards.max_unplanned_loss_fraction",
+                "walls.0.motion.start_s",
+                "numerics.artificial_viscosity",
+            ];
             let slow_wall = key == "walls.0.motion.translate_m_s.0" && value.abs() <= 1.0;
             prop_assert!(slow_wall || (zero_ok.contains(&key) && value == 0.0), "{set} was accepted: {:?}", s.numerics);
         } else if let Err(errors) = result {

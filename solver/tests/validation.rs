@@ -204,6 +204,27 @@ fn particle_shifting_errors_name_their_key() {
     .expect("A = 1 with the shift named is valid");
 }
 
+/// The artificial viscosity's α: negative, beyond 1 or not a number names the key and its
+/// range; 0 (the default: no stage) and a value inside are valid.
+#[test]
+fn artificial_viscosity_errors_name_their_key() {
+    for bad in ["-0.1", "1.5", "nan"] {
+        let e = errors_with(&[&format!("numerics.artificial_viscosity={bad}")]);
+        assert_names(&e, "numerics.artificial_viscosity", "");
+    }
+    let e = errors_with(&["numerics.artificial_viscosity=-0.1"]);
+    assert_names(&e, "numerics.artificial_viscosity", "[0, 1]");
+    for good in ["0.0", "0.3"] {
+        load_scene_str(
+            &base(),
+            SceneFormat::Toml,
+            "column_collapse.toml",
+            &[format!("numerics.artificial_viscosity={good}")],
+        )
+        .expect("α in [0, 1] is valid");
+    }
+}
+
 #[test]
 fn friction_law_errors_name_their_key() {
     let e = errors_with(&["mu_i.law=\"smooth\""]);

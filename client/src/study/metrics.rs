@@ -24,6 +24,10 @@ pub enum Reference {
     /// velocity, from a `normal_velocity` probe), its growth rate and its late size, to
     /// show against l whether the flow is well posed (Barker et al. 2015).
     Disturbance,
+    /// A water dam-break against Koshizuka & Oka's front (1996), scaled to the column, with
+    /// the fastest particle against 2 √(2 g H), the energy dissipated and the compression
+    /// before and after the front reaches the far wall.
+    DamBreak,
 }
 
 /// A CSV file's header and its rows of numbers (rows that do not parse are skipped).
@@ -52,6 +56,7 @@ pub fn measure(reference: Reference, probe: Option<&str>, scene: &Scene, dir: &P
         Reference::InclineAnalytic => incline(scene, dir, probe.unwrap_or("profile")),
         Reference::Finest | Reference::ScalingLaw => collapse(scene, dir, probe.unwrap_or("surface")),
         Reference::Disturbance => disturbance(dir, probe.unwrap_or("disturbance")),
+        Reference::DamBreak => super::dam_break::measure(scene, dir),
     }
 }
 
@@ -188,6 +193,10 @@ fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
 /// reference used (e.g. the Richardson-extrapolated values).
 pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord]) -> Vec<String> {
     let mut notes = Vec::new();
+    if reference == Reference::DamBreak {
+        notes.push(super::dam_break::NOTE.into());
+        return notes;
+    }
     if reference == Reference::Disturbance {
         notes.push(
             "No reference value: the disturbance (rms bed-normal velocity) of each run, its late size and growth rate, against l."

@@ -20,6 +20,7 @@ impl Simulation {
         viscous: Option<ViscousReport>,
     ) {
         let material = self.state.material_count;
+        self.last_compression = compression;
         let st = &mut self.stats;
         st.steps += 1;
         st.particle_steps += material as u64;

@@ -114,6 +114,8 @@ pub struct Simulation {
     /// δr of the particle-shifting stage, m.
     shift: Vec<[f64; 2]>,
     last_max_acceleration: f64,
+    /// (n*/n0 − 1, |n/n0 − 1|) of the last step's interior, for the `compression` probe.
+    last_compression: (f64, f64),
     particle_mass_kg_per_m: f64,
     /// Step of the last reordering by cell (None: not yet).
     last_reorder_step: Option<u64>,
@@ -247,6 +249,7 @@ impl Simulation {
             surface_points: Vec::new(),
             shift_concentration: Vec::new(),
             shift: Vec::new(),
+            last_compression: (0.0, 0.0),
             last_max_acceleration: gravity.map_or(0.0, |g| (g[0] * g[0] + g[1] * g[1]).sqrt()),
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
@@ -268,6 +271,7 @@ impl Simulation {
         // Predictor: ũ = u + g Δt with the viscous term, r* = r + u* Δt.
         let (dt, limit) = self.time_step(dt_cap);
         let viscous = self.timed(Stage::Predictor, |s| s.predict_velocity(dt));
+        self.run(Stage::ArtificialViscosity, |s| s.artificial_viscosity(dt));
         self.predict_positions(dt);
         self.run(Stage::ParticleCollision, |s| s.collide(dt));
 
@@ -315,6 +319,12 @@ impl Simulation {
     /// Largest particle acceleration of the last step, m/s².
     pub fn last_max_acceleration(&self) -> f64 {
         self.last_max_acceleration
+    }
+
+    /// Largest interior compression n*/n0 − 1 and |n/n0 − 1| of the last step (0 before
+    /// the first).
+    pub fn last_compression(&self) -> (f64, f64) {
+        self.last_compression
     }
 
     /// Runs `f` as `stage` if the plan has it, timing it.

@@ -4,8 +4,8 @@
 use super::Simulation;
 use crate::reduce;
 use crate::scene::{ViscousSolver, WallNoSlip};
-use crate::stages::collision;
 use crate::stages::viscous::{ViscousReport, explicit_limit};
+use crate::stages::{artificial_viscosity, collision};
 use crate::timestep::{self, StepLimit};
 
 impl Simulation {
@@ -75,6 +75,18 @@ impl Simulation {
             r[1] += u[1] * dt;
         }
         self.refresh_neighbours_predicted();
+    }
+
+    /// Artificial viscosity of the pairs approaching at u^k, r^k, on u*.
+    pub(super) fn artificial_viscosity(&mut self, dt: f64) {
+        let settings = artificial_viscosity::ArtificialViscosity {
+            alpha: self.scene.numerics.artificial_viscosity,
+            sound_speed_m_s: self.scene.numerics.sound_speed_m_s,
+            spacing_m: self.lattice.spacing_m,
+        };
+        let ctx = stage_context!(self);
+        let st = &self.state;
+        artificial_viscosity::apply(&ctx, &settings, dt, &st.position, &st.velocity, &mut self.velocity_star);
     }
 
     /// MPS particle collision on u*, r*.

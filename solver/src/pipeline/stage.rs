@@ -21,6 +21,8 @@ pub enum Stage {
     Rheology,
     /// ũ = u + g Δt and the viscous term (or gravity only).
     Predictor,
+    /// Artificial viscosity of approaching pairs on u* (`numerics.artificial_viscosity`).
+    ArtificialViscosity,
     /// MPS particle collision on u*, r* (`physics.particle_collision`).
     ParticleCollision,
     /// Number density n*: the kernel sum at r*, or the continuity equation.
@@ -51,7 +53,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 20] = [
+    pub const ALL: [Stage; 21] = [
         Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
@@ -59,6 +61,7 @@ impl Stage {
         Stage::StrainRate,
         Stage::Rheology,
         Stage::Predictor,
+        Stage::ArtificialViscosity,
         Stage::ParticleCollision,
         Stage::NumberDensity,
         Stage::EquationOfState,
@@ -82,6 +85,7 @@ impl Stage {
             Stage::WallNoSlip => rheology,
             Stage::StrainRate | Stage::Rheology => scene.physics.rheology == RheologyKind::MuI,
             Stage::ParticleCollision => scene.physics.particle_collision,
+            Stage::ArtificialViscosity => scene.numerics.artificial_viscosity > 0.0,
             Stage::FreeSurface => scene.physics.free_surface,
             Stage::SurfacePoints => scene.numerics.surface_points,
             Stage::ParticleShifting => scene.numerics.particle_shifting == ParticleShifting::Fickian,
@@ -122,6 +126,7 @@ impl Stage {
                 // Only gravity is left in the predictor: the viscous term is in the corrector.
                 ViscousSolver::ExplicitCorrector => "gravity_predictor",
             },
+            Stage::ArtificialViscosity => "artificial_viscosity",
             Stage::ParticleCollision => "particle_collision",
             Stage::NumberDensity => match scene.numerics.number_density {
                 NumberDensityForm::Summation => "number_density",
@@ -226,8 +231,11 @@ mod tests {
             "physics.particle_collision=true",
             "physics.free_surface=false",
             "numerics.reorder_interval_steps=0",
+            "numerics.artificial_viscosity=0.3",
         ]))
         .names();
+        let after_predictor = named.iter().position(|n| n == "viscous_implicit_cg").map(|i| &named[i + 1]);
+        assert_eq!(after_predictor.map(String::as_str), Some("artificial_viscosity"), "{named:?}");
         assert!(named.contains(&"continuity_density".to_string()) && !named.contains(&"number_density".to_string()));
         assert!(named.contains(&"pressure_smoothing".to_string()) && named.contains(&"particle_collision".to_string()));
         assert!(!named.contains(&"free_surface".to_string()) && !named.contains(&"reorder_by_cell".to_string()));

@@ -393,6 +393,9 @@ pub enum ProbeKind {
     /// periodic incline (x along the bed) the disturbance of the steady uniform flow, whose
     /// v is zero.
     NormalVelocity,
+    /// Largest interior compression n*/n0 − 1 and |n/n0 − 1| over the steps since the last
+    /// sample: the weak compressibility's error, and when it peaks (impacts).
+    Compression,
 }
 
 /// Runtime guards: a tripped guard stops the run with a diagnosis.

@@ -76,6 +76,10 @@ pub struct Numerics {
     /// δ of the density-diffusion term of the `continuity` number density (0: none).
     #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
     pub density_diffusion: f64,
+    /// α of the artificial viscosity on approaching pairs (Monaghan 1992; 0: the stage
+    /// does not run, the paper's scheme).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub artificial_viscosity: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
@@ -200,6 +204,10 @@ fn default_shifting_coefficient() -> f64 {
 
 fn is_default_shifting_coefficient(value: &f64) -> bool {
     *value == default_shifting_coefficient()
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 fn default_density_diffusion() -> f64 {

@@ -211,6 +211,7 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     }
     c.range("numerics.free_surface_beta", n.free_surface_beta, 0.5, 1.0, false, true);
     c.range("numerics.density_diffusion", n.density_diffusion, 0.0, 1.0, false, false);
+    c.range("numerics.artificial_viscosity", n.artificial_viscosity, 0.0, 1.0, false, false);
     c.range("numerics.shifting_coefficient", n.shifting_coefficient, 0.0, 10.0, true, false);
     if n.particle_shifting == crate::scene::ParticleShifting::None
         && n.shifting_coefficient.is_finite()

@@ -1,6 +1,7 @@
 //! The stages of a WC-MPS step, one file per method. Each stage writes only its own
 //! particle's values, so parallel loops need no locks and are deterministic.
 
+pub mod artificial_viscosity;
 pub mod collision;
 pub mod continuity_density;
 pub mod inflow;

@@ -198,14 +198,16 @@ fn explicit_viscous_update_beyond_its_limit_is_stopped_with_a_diagnosis() {
 /// l = 5 mm) against the experiment of Koshizuka & Oka (1996) in
 /// `cases/bench/data/water_dam_break_front.csv`, given for a 1 m wide column and scaled
 /// here to 0.25 m by the dam-break similarity x ∝ L, t ∝ √L. Both explicit viscous
-/// schemes run: `explicit` (its own pass at r^k) and `explicit_corrector` (fused into the
-/// corrector at r*). Tolerance: within 20 % of the experiment at t = 0.092, 0.191 and
-/// 0.266 s (scaled), since particle methods' fronts run ahead of this experiment (whose
-/// gate opens in finite time): DualSPHysics is at −0.9 %, +13.3 % and +16.7 % on the
-/// 1 m column; and the two schemes within one spacing of each other, since for water the
-/// viscous term is far below the pressure term and where it is evaluated must not show.
-/// Measured: −2.5 %, +13.5 %, +15.7 % (`explicit`) and −2.5 %, +13.5 %, +15.6 %
-/// (`explicit_corrector`).
+/// schemes run with the case's artificial viscosity (α = 0.3): `explicit` (its own pass at
+/// r^k) and `explicit_corrector` (fused into the corrector at r*); and the undamped
+/// scheme (α = 0) with `explicit`. Tolerance: within 20 % of the experiment at t = 0.092,
+/// 0.191 and 0.266 s (scaled), since particle methods' fronts run ahead of this
+/// experiment (whose gate opens in finite time): DualSPHysics is at −0.9 %, +13.3 % and
+/// +16.7 % on the 1 m column; the two schemes within one spacing of each other, since for
+/// water the viscous term is far below the pressure term and where it is evaluated must
+/// not show; and the damped front behind the undamped one (the stage dissipates).
+/// Measured: damped −5.5 %, +4.4 %, +6.2 % (`explicit` and `explicit_corrector` alike);
+/// undamped −2.6 %, +11.7 %, +14.9 %.
 #[test]
 fn water_dam_break_front_follows_the_experiment_with_either_explicit_viscous_scheme() {
     let (scale_x, scale_t) = (0.25, 0.25f64.sqrt());
@@ -220,10 +222,11 @@ fn water_dam_break_front_follows_the_experiment_with_either_explicit_viscous_sch
         .collect();
     let end = format!("time.end_s={}", experiment[2].0 + 0.005);
     let mut fronts = Vec::new();
-    for solver in ["explicit", "explicit_corrector"] {
+    for (solver, alpha) in [("explicit", "0.3"), ("explicit_corrector", "0.3"), ("explicit", "0")] {
         let set = format!("numerics.viscous_solver=\"{solver}\"");
-        let scene = load("water_dam_break.toml", &[&end, &set, "output.snapshot_interval_s=0"]);
-        let (m, dir) = run_scene(&scene, &format!("water-front-{solver}"), 2);
+        let damping = format!("numerics.artificial_viscosity={alpha}");
+        let scene = load("water_dam_break.toml", &[&end, &set, &damping, "output.snapshot_interval_s=0"]);
+        let (m, dir) = run_scene(&scene, &format!("water-front-{solver}-{alpha}"), 2);
         assert_eq!(m.status, RunStatus::Succeeded, "{solver}: {}", m.message);
         let (h, rows) = read_csv(&dir.join("probes/front.csv"));
         let (ct, cx) = (column(&h, "time_s"), column(&h, "front_x_m"));
@@ -235,13 +238,15 @@ fn water_dam_break_front_follows_the_experiment_with_either_explicit_viscous_sch
         let front: Vec<f64> = experiment.iter().map(|&(t, _)| at(t)).collect();
         for (&(t, x), &f) in experiment.iter().zip(&front) {
             let error = (f - x) / x;
-            assert!(error.abs() < 0.2, "{solver}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m ({error:+.3})");
+            println!("{solver}, α = {alpha}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m ({error:+.3})");
+            assert!(error.abs() < 0.2, "{solver}, α = {alpha}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m");
         }
         fronts.push(front);
     }
     let l = load("water_dam_break.toml", &[]).numerics.particle_spacing_m;
-    for (a, b) in fronts[0].iter().zip(&fronts[1]) {
+    for ((a, b), undamped) in fronts[0].iter().zip(&fronts[1]).zip(&fronts[2]) {
         assert!((a - b).abs() <= l, "explicit {a:.4} m, explicit_corrector {b:.4} m (l = {l} m)");
+        assert!(a <= undamped, "damped front {a:.4} m ahead of the undamped {undamped:.4} m");
     }
 }
 

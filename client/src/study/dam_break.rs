@@ -70,33 +70,47 @@ pub fn measure(scene: &Scene, dir: &Path) -> Vec<(String, f64)> {
     if let Some(t) = impact {
         out.push(("impact_time_s".into(), t));
     }
-    if let Some((h, rows)) = read_csv(&dir.join("probes/energy.csv")) {
-        if let (Some(ct), Some(ck), Some(cw)) =
-            (col(&h, "time_s"), col(&h, "kinetic_energy_j_per_m"), col(&h, "gravity_work_j_per_m"))
-        {
-            let dissipated = |r: &Vec<f64>| if r[cw] > 0.0 { 1.0 - r[ck] / r[cw] } else { 0.0 };
-            let nearest = |t: f64| rows.iter().min_by(|a, b| (a[ct] - t).abs().total_cmp(&(b[ct] - t).abs()));
-            if let Some(r) = impact.and_then(nearest) {
-                out.push(("dissipated_before_impact".into(), dissipated(r)));
-            }
-            if let Some(r) = rows.last() {
-                out.push(("dissipated_at_end".into(), dissipated(r)));
-            }
-        }
+    out.extend(energy_figures(dir, impact));
+    if let Some(t) = impact {
+        out.extend(compression_figures(dir, t));
     }
-    if let Some((h, rows)) = read_csv(&dir.join("probes/compression.csv")) {
-        if let (Some(ct), Some(cd), Some(t)) = (col(&h, "time_s"), col(&h, "max_compression"), impact) {
-            let largest = |keep: &dyn Fn(f64) -> bool| {
-                rows.iter().filter(|r| keep(r[ct])).map(|r| r[cd]).fold(f64::NEG_INFINITY, f64::max)
-            };
-            out.push(("compression_before_impact".into(), largest(&|s| s < t)));
-            let after = largest(&|s| s > t + IMPACT_WINDOW_S);
-            if after.is_finite() {
-                out.push(("compression_after_impact".into(), after));
-            }
-            out.push(("compression_at_impact".into(), largest(&|s| s >= t && s <= t + IMPACT_WINDOW_S)));
-        }
+    out
+}
+
+/// 1 − kinetic energy / work of gravity when the front meets the far wall and at the end.
+fn energy_figures(dir: &Path, impact: Option<f64>) -> Vec<(String, f64)> {
+    let Some((h, rows)) = read_csv(&dir.join("probes/energy.csv")) else { return Vec::new() };
+    let (Some(ct), Some(ck), Some(cw)) =
+        (col(&h, "time_s"), col(&h, "kinetic_energy_j_per_m"), col(&h, "gravity_work_j_per_m"))
+    else {
+        return Vec::new();
+    };
+    let dissipated = |r: &Vec<f64>| if r[cw] > 0.0 { 1.0 - r[ck] / r[cw] } else { 0.0 };
+    let nearest = |t: f64| rows.iter().min_by(|a, b| (a[ct] - t).abs().total_cmp(&(b[ct] - t).abs()));
+    let mut out = Vec::new();
+    if let Some(r) = impact.and_then(nearest) {
+        out.push(("dissipated_before_impact".into(), dissipated(r)));
     }
+    if let Some(r) = rows.last() {
+        out.push(("dissipated_at_end".into(), dissipated(r)));
+    }
+    out
+}
+
+/// The largest interior compression n*/n0 − 1 before the impact at `impact_s`, within
+/// `IMPACT_WINDOW_S` after it, and later.
+fn compression_figures(dir: &Path, impact_s: f64) -> Vec<(String, f64)> {
+    let Some((h, rows)) = read_csv(&dir.join("probes/compression.csv")) else { return Vec::new() };
+    let (Some(ct), Some(cc)) = (col(&h, "time_s"), col(&h, "max_compression")) else { return Vec::new() };
+    let largest = |keep: &dyn Fn(f64) -> bool| {
+        rows.iter().filter(|r| keep(r[ct])).map(|r| r[cc]).fold(f64::NEG_INFINITY, f64::max)
+    };
+    let mut out = vec![("compression_before_impact".to_string(), largest(&|s| s < impact_s))];
+    let after = largest(&|s| s > impact_s + IMPACT_WINDOW_S);
+    if after.is_finite() {
+        out.push(("compression_after_impact".into(), after));
+    }
+    out.push(("compression_at_impact".into(), largest(&|s| s >= impact_s && s <= impact_s + IMPACT_WINDOW_S)));
     out
 }
 
@@ -111,6 +125,47 @@ mod tests {
         assert_eq!(full.len(), quarter.len());
         assert!(full.len() > 10);
         assert!((quarter[0].0 - full[0].0 * 0.5).abs() < 1e-12 && (quarter[0].1 - full[0].1 * 0.25).abs() < 1e-12);
+    }
+
+    /// A synthetic run of the shipped case: a front that reaches the far wall (x = 1 m) at
+    /// t = 0.3 s, a compression spike at 0.35 s, and energies with a known dissipation.
+    #[test]
+    fn measure_splits_the_run_at_the_impact() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/water_dam_break.toml");
+        let scene = grainflow_solver::scene::load_scene_file(&path, &[]).unwrap().scene;
+        let dir = std::env::temp_dir().join(format!("grainflow-dam-break-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("probes")).unwrap();
+        let (mut front, mut energy, mut compression) = (
+            String::from("time_s,front_x_m,rear_x_m,height_m\n"),
+            String::from("time_s,kinetic_energy_j_per_m,gravity_work_j_per_m,max_speed_m_s\n"),
+            String::from("time_s,max_compression,max_density_deviation\n"),
+        );
+        for k in 0..=120 {
+            let t = k as f64 * 0.005;
+            let x = (0.25 + 2.5 * t).min(0.998);
+            front.push_str(&format!("{t},{x},0,0.5\n"));
+            let kinetic = if t <= 0.3 { 0.9 * 100.0 * t } else { 0.5 * 100.0 * t };
+            energy.push_str(&format!("{t},{kinetic},{},3\n", 100.0 * t));
+            let c = if (t - 0.35).abs() < 1e-9 { 0.07 } else { 0.004 + 0.001 * (t > 0.5) as u8 as f64 };
+            compression.push_str(&format!("{t},{c},0.03\n"));
+        }
+        std::fs::write(dir.join("probes/front.csv"), front).unwrap();
+        std::fs::write(dir.join("probes/energy.csv"), energy).unwrap();
+        std::fs::write(dir.join("probes/compression.csv"), compression).unwrap();
+        std::fs::write(dir.join("manifest.json"), r#"{"accuracy": {"max_speed_m_s": 5.5}}"#).unwrap();
+        let figures = measure(&scene, &dir);
+        let get = |name: &str| figures.iter().find(|(n, _)| n == name).map(|f| f.1).unwrap();
+        // The front is within 1.5 l = 7.5 mm of where it stops from t = 0.2970 s on.
+        assert!((get("impact_time_s") - 0.3).abs() < 1e-9, "{figures:?}");
+        assert!((get("dissipated_before_impact") - 0.1).abs() < 1e-9);
+        assert!((get("dissipated_at_end") - 0.5).abs() < 1e-9);
+        assert_eq!(get("compression_at_impact"), 0.07);
+        assert_eq!(get("compression_before_impact"), 0.004);
+        assert_eq!(get("compression_after_impact"), 0.005);
+        assert_eq!(get("fastest_particle_m_s"), 5.5);
+        assert!((get("speed_bound_m_s") - 2.0 * (2.0 * 9.81 * 0.5f64).sqrt()).abs() < 1e-12);
+        assert!(get("front_error_rms") > 0.0 && get("front_error_worst").abs() >= get("front_error_rms"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

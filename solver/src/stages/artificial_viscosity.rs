@@ -43,12 +43,11 @@ pub fn apply(
             for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), re, |p| {
                 let uj = velocity[p.j];
                 // d points from i to j: the pair approaches where (u_i − u_j)·d > 0.
-                let approach = (ui[0] - uj[0]) * p.d[0] + (ui[1] - uj[1]) * p.d[1];
-                if approach > 0.0 {
-                    let q = approach / (p.r2 + softening);
-                    du[0] -= q * p.d[0] * p.w_over_r2;
-                    du[1] -= q * p.d[1] * p.w_over_r2;
-                }
+                // (Branch-free: a receding pair gives q = 0.)
+                let approach = ((ui[0] - uj[0]) * p.d[0] + (ui[1] - uj[1]) * p.d[1]).max(0.0);
+                let q = approach * p.w_over_r2 / (p.r2 + softening);
+                du[0] -= q * p.d[0];
+                du[1] -= q * p.d[1];
             });
             u[0] += coef * du[0];
             u[1] += coef * du[1];

@@ -78,30 +78,15 @@ fn run_one(exe: &Path, b: &Bench, threads: usize, out: &Path) -> Result<Manifest
     serde_json::from_str(&text).map_err(|e| e.to_string())
 }
 
-/// Front position against the experiment at its times within the run: (t, sim, exp).
+/// Front position against the experiment (the val2d scene's 1 m column: unscaled) at its
+/// times within the run: (t, sim, exp).
 fn front_against_experiment(dir: &Path) -> Vec<(f64, f64, f64)> {
-    let exp = std::fs::read_to_string(cases_dir().join("bench/data/water_dam_break_front.csv")).unwrap_or_default();
-    let sim = std::fs::read_to_string(dir.join("probes/front.csv")).unwrap_or_default();
-    let sim: Vec<(f64, f64)> = sim
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let f: Vec<f64> = l.split(',').filter_map(|v| v.parse().ok()).collect();
-            (f.len() >= 2).then(|| (f[0], f[1]))
-        })
-        .collect();
-    let mut out = Vec::new();
-    for line in exp.lines().filter(|l| !l.starts_with('#')).skip(1) {
-        let f: Vec<f64> = line.split(',').filter_map(|v| v.parse().ok()).collect();
-        if f.len() < 2 {
-            continue;
-        }
-        if let Some(w) = sim.windows(2).find(|w| w[0].0 <= f[0] && w[1].0 >= f[0]) {
-            let a = (f[0] - w[0].0) / (w[1].0 - w[0].0);
-            out.push((f[0], w[0].1 + a * (w[1].1 - w[0].1), f[1]));
-        }
-    }
-    out
+    let Some((_, rows)) = crate::study::metrics::read_csv(&dir.join("probes/front.csv")) else { return Vec::new() };
+    let sim: Vec<(f64, f64)> = rows.iter().filter(|r| r.len() >= 2).map(|r| (r[0], r[1])).collect();
+    crate::study::dam_break::experiment_front(1.0)
+        .into_iter()
+        .filter_map(|(t, x)| crate::study::dam_break::interpolate(&sim, t).map(|f| (t, f, x)))
+        .collect()
 }
 
 /// 2 √(2 g H) of the scene's first block, H its height: twice the speed of a fall from
@@ -202,4 +187,32 @@ pub fn bench(quick: bool, out: &Path, json: bool) -> ExitCode {
         println!("{}", serde_json::to_string_pretty(&results).unwrap_or_default());
     }
     ExitCode::SUCCESS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bench reads the experiment unscaled (its column is the experiment's 1 m one)
+    /// and interpolates the run's front at the experiment's times within the run.
+    #[test]
+    fn the_front_is_compared_at_the_experiments_times_within_the_run() {
+        let dir = std::env::temp_dir().join(format!("grainflow-bench-front-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("probes")).unwrap();
+        let mut csv = String::from("time_s,front_x_m,rear_x_m,height_m\n");
+        for k in 0..=40 {
+            let t = k as f64 * 0.005;
+            csv.push_str(&format!("{t},{},0,2\n", 1.0 + 2.0 * t));
+        }
+        std::fs::write(dir.join("probes/front.csv"), csv).unwrap();
+        let compared = front_against_experiment(&dir);
+        let experiment = crate::study::dam_break::experiment_front(1.0);
+        let within: Vec<_> = experiment.iter().filter(|(t, _)| *t <= 0.2).collect();
+        assert_eq!(compared.len(), within.len());
+        for ((t, sim, exp), (te, xe)) in compared.iter().zip(within) {
+            assert_eq!((*t, *exp), (*te, *xe));
+            assert!((sim - (1.0 + 2.0 * t)).abs() < 1e-9);
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -31,7 +31,7 @@ pub fn experiment_front(width_m: f64) -> Vec<(f64, f64)> {
 }
 
 /// Linear interpolation of the series (t, v) at `t`, None outside it.
-fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
+pub fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
     let w = series.windows(2).find(|w| w[0].0 <= t && w[1].0 >= t)?;
     let a = if w[1].0 > w[0].0 { (t - w[0].0) / (w[1].0 - w[0].0) } else { 0.0 };
     Some(w[0].1 + a * (w[1].1 - w[0].1))

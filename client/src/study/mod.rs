@@ -1,7 +1,7 @@
 //! `grainflow study`: run a family of scenes varying settings, measure each run's error
 //! against its reference and its cost, and write `study.csv`, `study.md` and PNG plots.
 
-mod dam_break;
+pub(crate) mod dam_break;
 pub(crate) mod metrics;
 pub(crate) mod plot;
 mod report;

@@ -138,8 +138,12 @@ fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     }
     let n = ys.len() as f64;
     let (my, mp) = (ys.iter().sum::<f64>() / n, ps.iter().sum::<f64>() / n);
-    let slope = ys.iter().zip(&ps).map(|(y, p)| (y - my) * (p - mp)).sum::<f64>()
-        / ys.iter().map(|y| (y - my).powi(2)).sum::<f64>();
+    let points: Vec<(f64, f64)> = ys.iter().copied().zip(ps.iter().copied()).collect();
+    let slope = least_squares_slope(&points);
+    // The same fit through the means of adjacent bins, which cancel a row-by-row zigzag
+    // p_k = p̄_k + (−1)^k a to first order: the mean gradient, apart from the rows' pattern.
+    let pairs: Vec<(f64, f64)> =
+        points.windows(2).map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1))).collect();
     let expected_slope = rho * g * theta.cos();
     let residual = (ys.iter().zip(&ps).map(|(y, p)| (p - (mp + slope * (y - my))).powi(2)).sum::<f64>() / n).sqrt();
     let bulk: Vec<f64> = ys.iter().zip(&mus).filter(|(y, _)| **y < 0.7 * depth).map(|(_, m)| *m).collect();
@@ -147,6 +151,14 @@ fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     vec![
         ("velocity_l2_error".into(), (err2 / ref2).sqrt()),
         ("pressure_slope_error".into(), (-slope - expected_slope).abs() / expected_slope),
+        (
+            "pressure_slope_error_two_row".into(),
+            if pairs.len() >= 2 {
+                (-least_squares_slope(&pairs) - expected_slope).abs() / expected_slope
+            } else {
+                f64::NAN
+            },
+        ),
         ("mu_bulk_error".into(), (mu_bulk - theta.tan()).abs() / theta.tan()),
         ("pressure_noise".into(), residual / (rho * g * depth * theta.cos())),
     ]
@@ -267,6 +279,34 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A hydrostatic profile with a row-by-row zigzag of ±10 % of the bed pressure: the
+    /// per-row fit sees the zigzag, the fit through the means of adjacent rows does not.
+    #[test]
+    fn the_two_row_pressure_slope_cancels_a_row_by_row_zigzag() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/incline_periodic.toml");
+        let scene = grainflow_solver::scene::load_scene_file(&path, &[]).unwrap().scene;
+        let depth = block_height(&scene);
+        let theta = scene.physics.gravity.as_ref().unwrap().incline_deg.to_radians();
+        let slope = scene.material.density_kg_m3 * 9.81 * theta.cos();
+        let dir = std::env::temp_dir().join(format!("grainflow-zigzag-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("probes")).unwrap();
+        let mut csv = String::from(
+            "time_s,y_m,count,u_m_s,v_m_s,speed_m_s,pressure_pa,friction_mu,shear_stress_pa,inertial_number\n",
+        );
+        let rows = 20;
+        for k in 0..rows {
+            let y = (k as f64 + 0.5) * depth / rows as f64;
+            let zigzag = if k % 2 == 0 { 0.1 } else { -0.1 } * slope * depth;
+            csv.push_str(&format!("5,{y},8,0.1,0,0.1,{},0.45,1,0.1\n", slope * (depth - y) + zigzag));
+        }
+        std::fs::write(dir.join("probes/profile.csv"), csv).unwrap();
+        let figures = incline(&scene, &dir, "profile");
+        let get = |name: &str| figures.iter().find(|(n, _)| n == name).map(|f| f.1).unwrap();
+        assert!(get("pressure_slope_error") > 0.01, "{figures:?}");
+        assert!(get("pressure_slope_error_two_row") < 1e-9, "{figures:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn the_disturbance_growth_rate_is_the_slope_of_its_log_over_the_second_half() {

@@ -81,10 +81,12 @@ impl ProbeRecorder {
     pub fn observe(&mut self, sim: &Simulation) -> bool {
         let t = sim.state.time_s;
         let eps = 1e-9;
-        if self.is_series() {
+        if self.probe.kind == ProbeKind::Compression {
             let (compression, deviation) = sim.last_compression();
             self.interval_compression.0 = self.interval_compression.0.max(compression);
             self.interval_compression.1 = self.interval_compression.1.max(deviation);
+        }
+        if self.is_series() {
             if t + eps >= self.next_sample_s {
                 self.sample(sim);
                 while self.next_sample_s <= t + eps {

@@ -2,7 +2,7 @@
 //! experiment scaled to the column, its fastest particle, the energy it dissipated and its
 //! compression before and after the front meets the far wall.
 
-use super::metrics::read_csv;
+use super::metrics::{col, read_csv};
 use grainflow_solver::scene::Scene;
 use std::path::Path;
 
@@ -14,10 +14,6 @@ pub const NOTE: &str = "Reference: Koshizuka & Oka's front (1996, cases/bench/da
 
 /// Time after the front meets the far wall that counts as the impact, s.
 pub const IMPACT_WINDOW_S: f64 = 0.1;
-
-fn col(h: &[String], name: &str) -> Option<usize> {
-    h.iter().position(|c| c == name)
-}
 
 /// The experiment's (t, x) scaled from its 1 m column to one of width `width_m`.
 pub fn experiment_front(width_m: f64) -> Vec<(f64, f64)> {

@@ -46,7 +46,7 @@ pub(crate) fn least_squares_slope(points: &[(f64, f64)]) -> f64 {
     points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / points.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
 }
 
-fn col(h: &[String], name: &str) -> Option<usize> {
+pub(crate) fn col(h: &[String], name: &str) -> Option<usize> {
     h.iter().position(|c| c == name)
 }
 

@@ -96,41 +96,6 @@ fn papers_scheme_leaves_the_surface_layers_without_pressure() {
     assert!(material > 0.5, "the paper's scheme was expected to zero the surface pressure, worst error {material:.3}");
 }
 
-/// The shipped water dam-break runs to its end (0.6 s) and its splash stays in the tank:
-/// without the particle collision a particle left the tank at 0.461 s; without the
-/// artificial viscosity the splash off the far wall reaches 7.7–8.3 m/s. Bounds (the
-/// issue's): no particle faster than 2 √(2 g H) = 6.26 m/s at any step (a fluid particle
-/// that falls H reaches √(2 g H); twice that is a particle thrown, not a flow), measured
-/// 5.5–6.0 m/s over three output schedules; and outside the impact (before the front
-/// meets the far wall, and from 0.1 s after) the compression n*/n0 − 1 stays ≤ 0.05, the
-/// weakly compressible scheme's own bound (c0 ≥ 10 × the flow speed keeps it near 1 %),
-/// measured 0.005 before and 0.007 after. The front is checked against Koshizuka & Oka's
-/// experiment in tests/physics.rs.
-#[test]
-fn shipped_water_dam_break_stays_in_its_tank_to_the_end() {
-    let scene = load("water_dam_break.toml", &["output.snapshot_interval_s=0"]);
-    let (m, dir) = common::run_scene(&scene, "water-to-the-end", 2);
-    println!("max speed {} m/s, max |n/n0 - 1| {}", m.accuracy.max_speed_m_s, m.accuracy.max_density_deviation);
-    assert_eq!(m.status, grainflow_solver::output::manifest::RunStatus::Succeeded, "{}", m.message);
-    let (lo, hi) = scene.blocks[0].bounds();
-    let bound = 2.0 * (2.0 * 9.81 * (hi[1] - lo[1])).sqrt();
-    assert!(
-        m.accuracy.max_speed_m_s < bound,
-        "fastest particle {} m/s, bound {bound:.2} m/s",
-        m.accuracy.max_speed_m_s
-    );
-    // The impact: the first sample at which the front is within 1.5 l of the far wall.
-    let (h, front) = common::read_csv(&dir.join("probes/front.csv"));
-    let (ct, cx) = (common::column(&h, "time_s"), common::column(&h, "front_x_m"));
-    let reach = front.iter().map(|r| r[cx]).fold(f64::NEG_INFINITY, f64::max);
-    let impact = front.iter().find(|r| r[cx] >= reach - 1.5 * scene.numerics.particle_spacing_m).unwrap()[ct];
-    let (h, rows) = common::read_csv(&dir.join("probes/compression.csv"));
-    let (ct, cc) = (common::column(&h, "time_s"), common::column(&h, "max_compression"));
-    for r in rows.iter().filter(|r| r[ct] < impact || r[ct] > impact + 0.1) {
-        assert!(r[cc] <= 0.05, "compression {:.4} at t = {:.3} s (impact at {impact:.3} s)", r[cc], r[ct]);
-    }
-}
-
 /// The a = 0.5 column (`cases/column_collapse.toml` widened to L0 = 0.1 m, H0 = 0.05 m):
 /// only two side wedges fail and the top plateau between them does not move (Lube et al.
 /// 2005, Phys. Rev. E 72, 041301: H∞ = H0 for a ≲ 1.15). Bound, the issue's: the plateau

@@ -9,12 +9,16 @@
 
 mod common;
 use common::{column, load, read_csv, run_scene};
-use grainflow_solver::output::manifest::RunStatus;
+use grainflow_solver::output::manifest::{Manifest, RunStatus};
+use grainflow_solver::scene::Scene;
+use std::path::PathBuf;
 
 const DENSITY_DEVIATION_BOUND: f64 = 0.05;
 
-fn check(case: &str, end_s: &str, granular: bool) {
-    let scene = load(&format!("hard/{case}.toml"), &[&format!("time.end_s={end_s}"), "output.snapshot_interval_s=0"]);
+/// Runs `cases/hard/{case}.toml` to `end_s` and checks it; returns the run.
+fn check(case: &str, end_s: &str, granular: bool) -> (Scene, Manifest, PathBuf) {
+    let end = format!("time.end_s={end_s}");
+    let scene = load(&format!("hard/{case}.toml"), &[&end, "output.snapshot_interval_s=0"]);
     let (m, dir) = run_scene(&scene, &format!("hard-{case}"), 2);
     assert_eq!(m.status, RunStatus::Succeeded, "{case}: {}", m.message);
     assert!(m.accuracy.max_speed_m_s.is_finite() && m.accuracy.final_kinetic_energy_j_per_m.is_finite(), "{case}");
@@ -38,6 +42,7 @@ fn check(case: &str, end_s: &str, granular: bool) {
             );
         }
     }
+    (scene, m, dir)
 }
 
 #[test]
@@ -53,11 +58,6 @@ fn incline_steeper_than_atan_mu2() {
 #[test]
 fn fine_resolution_l_1mm() {
     check("fine_column", "0.03", true);
-}
-
-#[test]
-fn viscosity_cap_5000() {
-    check("eta_5000", "0.3", true);
 }
 
 #[test]
@@ -85,8 +85,8 @@ fn very_low_viscosity_water() {
     check("low_viscosity_water", "0.15", false);
 }
 
-/// The η_t = 5000 Pa·s collapse run to its full end (1.5 s, about a second after the
-/// front stops) settles where the 2D scaling law of Lube et al. (2005, Phys. Rev. E 72,
+/// The η_t = 5000 Pa·s collapse (`hard/eta_5000.toml`), checked as the others, run to its
+/// full end (1.5 s, about a second after the front stops), settles where the 2D scaling law of Lube et al. (2005, Phys. Rev. E 72,
 /// 041301) puts it: runout L (1 + 1.2 a) = 0.100 m for a = 1.25, within 15 % (the
 /// experiments scatter about that fit by ~10 %, and the column-resolution study measures
 /// a few per cent of resolution error at l = 2.5 mm; measured 0.1075 m).
@@ -98,10 +98,8 @@ fn very_low_viscosity_water() {
 /// at 0.2 mm/s; docs/stability.md. The bound guards against a return to the creeping,
 /// spiking deposits of the unsmoothed scene (7.4 mm/s at 0.6 s, spikes of 20–50 mm/s).
 #[test]
-fn collapse_deposit_settles_where_the_scaling_law_puts_it() {
-    let scene = load("hard/eta_5000.toml", &["output.snapshot_interval_s=0"]);
-    let (m, dir) = run_scene(&scene, "hard-eta_5000-rest", 2);
-    assert_eq!(m.status, RunStatus::Succeeded, "{}", m.message);
+fn viscosity_cap_5000_deposit_settles_where_the_scaling_law_puts_it() {
+    let (scene, m, dir) = check("eta_5000", "1.5", true);
     assert!(
         m.accuracy.final_max_speed_m_s < 2e-3,
         "deposit still moving: max speed {} m/s",

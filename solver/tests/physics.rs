@@ -1,12 +1,11 @@
 //! Physics checks against references nobody here wrote: hydrostatics, the analytic
 //! steady incline solution (docs/method.md §8, Eqs. 21–23 of the paper), and the stability trap of
-//! the explicit viscous update described in docs/method.md §7, and the water dam-break front of
-//! Koshizuka & Oka's experiment.
+//! the explicit viscous update described in docs/method.md §7 (the water dam-break against
+//! Koshizuka & Oka's experiment is in tests/free_surface.rs, with its run to the end).
 
 mod common;
 use common::{column, load, read_csv, run_scene};
 use grainflow_solver::output::manifest::RunStatus;
-use grainflow_solver::scene::ViscousSolver;
 
 const RHO: f64 = 2450.0;
 const G: f64 = 9.81;
@@ -195,112 +194,6 @@ fn explicit_viscous_update_beyond_its_limit_is_stopped_with_a_diagnosis() {
             let d = m.diagnosis.expect("a failed run carries a diagnosis");
             assert!(d.likely_cause.contains("time step") || d.likely_cause.contains("Δt"), "{d}");
         }
-    }
-}
-
-/// The shipped water dam-break (`cases/water_dam_break.toml`: a 0.25 m × 0.5 m column,
-/// l = 5 mm) runs to its end (0.6 s), its splash stays in the tank, and its front follows
-/// the experiment of Koshizuka & Oka (1996) in `cases/bench/data/water_dam_break_front.csv`
-/// (given for a 1 m wide column, scaled here to 0.25 m by the dam-break similarity
-/// x ∝ L, t ∝ √L). One run of the case as shipped (the default `implicit` viscous
-/// update, artificial viscosity α = 0.3) serves both; two shorter runs to the third
-/// experimental time add the explicit schemes: `explicit_corrector` (fused into the
-/// corrector at r*) with α = 0.3, and the undamped scheme (α = 0) with `explicit`.
-///
-/// In the tank, the bounds: no particle faster than 2 √(2 g H) = 6.26 m/s at any
-/// step (a fluid particle that falls H reaches √(2 g H); twice that is a particle thrown,
-/// not a flow), measured 5.5–6.0 m/s over three output schedules; and outside the impact
-/// (before the front meets the far wall, and from 0.1 s after) the compression n*/n0 − 1
-/// stays ≤ 0.05, the weakly compressible scheme's own bound (c0 ≥ 10 × the flow speed
-/// keeps it near 1 %), measured 0.005 before and 0.007 after. Without the particle
-/// collision a particle left the tank at 0.461 s; without the artificial viscosity the
-/// splash off the far wall reaches 7.7–8.3 m/s.
-///
-/// The front: within 20 % of the experiment at t = 0.092, 0.191 and 0.266 s (scaled),
-/// since particle methods' fronts run ahead of this experiment (whose gate opens in
-/// finite time): DualSPHysics is at −0.9 %, +13.3 % and +16.7 % on the 1 m column; the
-/// two damped runs within one spacing of each other, since for water the viscous term is
-/// far below the pressure term and how and where it is evaluated must not show; and the
-/// damped front behind the undamped one (the stage dissipates). Measured: damped −5.5 %,
-/// +4.4 %, +6.2 % (`implicit`, `explicit` and `explicit_corrector` alike); undamped
-/// −2.6 %, +11.7 %, +14.9 %.
-#[test]
-fn shipped_water_dam_break_stays_in_its_tank_and_its_front_follows_the_experiment() {
-    let (scale_x, scale_t) = (0.25, 0.25f64.sqrt());
-    let text = std::fs::read_to_string(common::case("bench/data/water_dam_break_front.csv")).unwrap();
-    let experiment: Vec<(f64, f64)> = text
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .filter_map(|l| l.split_once(','))
-        .map(|(t, x)| (t.parse::<f64>().unwrap() * scale_t, x.parse::<f64>().unwrap() * scale_x))
-        .take(3)
-        .collect();
-    let end = format!("time.end_s={}", experiment[2].0 + 0.005);
-    let mut fronts = Vec::new();
-    for (solver, alpha, to_the_end) in
-        [("implicit", "0.3", true), ("explicit_corrector", "0.3", false), ("explicit", "0", false)]
-    {
-        let set = format!("numerics.viscous_solver=\"{solver}\"");
-        let damping = format!("numerics.artificial_viscosity={alpha}");
-        let mut overrides = vec!["output.snapshot_interval_s=0"];
-        if !to_the_end {
-            overrides.extend([end.as_str(), set.as_str(), damping.as_str()]);
-        }
-        let scene = load("water_dam_break.toml", &overrides);
-        let named: ViscousSolver = serde_json::from_value(solver.into()).unwrap();
-        assert_eq!(scene.numerics.viscous_solver, named, "{solver}");
-        assert_eq!(scene.numerics.artificial_viscosity.to_string(), alpha);
-        let (m, dir) = run_scene(&scene, &format!("water-front-{solver}-{alpha}"), 2);
-        assert_eq!(m.status, RunStatus::Succeeded, "{solver}: {}", m.message);
-        if to_the_end {
-            stays_in_its_tank(&scene, &m, &dir);
-        }
-        let (h, rows) = read_csv(&dir.join("probes/front.csv"));
-        let (ct, cx) = (column(&h, "time_s"), column(&h, "front_x_m"));
-        let at = |t: f64| {
-            let w = rows.windows(2).find(|w| w[0][ct] <= t && w[1][ct] >= t).expect("front sampled");
-            let a = (t - w[0][ct]) / (w[1][ct] - w[0][ct]);
-            w[0][cx] + a * (w[1][cx] - w[0][cx])
-        };
-        let front: Vec<f64> = experiment.iter().map(|&(t, _)| at(t)).collect();
-        for (&(t, x), &f) in experiment.iter().zip(&front) {
-            let error = (f - x) / x;
-            println!("{solver}, α = {alpha}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m ({error:+.3})");
-            assert!(error.abs() < 0.2, "{solver}, α = {alpha}: front {f:.4} m at t = {t:.4} s, experiment {x:.4} m");
-        }
-        fronts.push(front);
-    }
-    let l = load("water_dam_break.toml", &[]).numerics.particle_spacing_m;
-    for ((a, b), undamped) in fronts[0].iter().zip(&fronts[1]).zip(&fronts[2]) {
-        assert!((a - b).abs() <= l, "implicit {a:.4} m, explicit_corrector {b:.4} m (l = {l} m)");
-        assert!(a <= undamped, "damped front {a:.4} m ahead of the undamped {undamped:.4} m");
-    }
-}
-
-/// The bounds of the shipped water dam-break run to its end (see the test above).
-fn stays_in_its_tank(
-    scene: &grainflow_solver::scene::Scene,
-    m: &grainflow_solver::output::manifest::Manifest,
-    dir: &std::path::Path,
-) {
-    println!("max speed {} m/s, max |n/n0 - 1| {}", m.accuracy.max_speed_m_s, m.accuracy.max_density_deviation);
-    let (lo, hi) = scene.blocks[0].bounds();
-    let bound = 2.0 * (2.0 * G * (hi[1] - lo[1])).sqrt();
-    assert!(
-        m.accuracy.max_speed_m_s < bound,
-        "fastest particle {} m/s, bound {bound:.2} m/s",
-        m.accuracy.max_speed_m_s
-    );
-    // The impact: the first sample at which the front is within 1.5 l of the far wall.
-    let (h, front) = read_csv(&dir.join("probes/front.csv"));
-    let (ct, cx) = (column(&h, "time_s"), column(&h, "front_x_m"));
-    let reach = front.iter().map(|r| r[cx]).fold(f64::NEG_INFINITY, f64::max);
-    let impact = front.iter().find(|r| r[cx] >= reach - 1.5 * scene.numerics.particle_spacing_m).unwrap()[ct];
-    let (h, rows) = read_csv(&dir.join("probes/compression.csv"));
-    let (ct, cc) = (column(&h, "time_s"), column(&h, "max_compression"));
-    for r in rows.iter().filter(|r| r[ct] < impact || r[ct] > impact + 0.1) {
-        assert!(r[cc] <= 0.05, "compression {:.4} at t = {:.3} s (impact at {impact:.3} s)", r[cc], r[ct]);
     }
 }
 

@@ -145,7 +145,10 @@ async fn slurm_executor_on_a_one_node_cluster() {
     // (0.2 s of wall time) the only progress that reached the API was sometimes the last.
     let quick = if cfg!(debug_assertions) { overrides(0.2) } else { overrides(1.0) };
     let long = overrides(5.0);
-    let medium = if cfg!(debug_assertions) { overrides(0.15) } else { overrides(0.4) };
+    // Long enough to outlive the kill in steps 3 and 4: at 0.4 s simulated (2.5 s of wall
+    // time on an idle machine) a job once ran to success between being seen running and
+    // the scancel taking effect.
+    let medium = if cfg!(debug_assertions) { overrides(0.15) } else { overrides(1.5) };
 
     // 1. Watched live through the API process while Slurm runs it.
     let watched = api.submit(&quick).await;

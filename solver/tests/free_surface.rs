@@ -110,14 +110,15 @@ fn papers_scheme_leaves_the_surface_layers_without_pressure() {
 ///
 /// In the tank, the bounds: no particle faster than 2 √(2 g H) = 6.26 m/s at any
 /// step (a fluid particle that falls H reaches √(2 g H); twice that is a particle thrown,
-/// not a flow), measured 5.5–6.0 m/s over three output schedules; and outside the impact
+/// not a flow), measured 6.03 m/s without snapshots (5.5–6.0 m/s with three snapshot
+/// schedules); and outside the impact
 /// (before the front meets the far wall, and from 0.1 s after) the compression n*/n0 − 1
 /// stays ≤ 0.05, the weakly compressible scheme's own bound (c0 ≥ 10 × the flow speed
 /// keeps it near 1 %), measured 0.005 before and 0.007 after. Without the particle
 /// collision a particle left the tank at 0.461 s; without the artificial viscosity the
 /// splash off the far wall reaches 7.7–8.3 m/s.
 ///
-/// The front: within 20 % of the experiment at t = 0.092, 0.191 and 0.266 s (scaled),
+/// The front: within 20 % of the experiment at t = 0.046, 0.095 and 0.133 s (scaled),
 /// since particle methods' fronts run ahead of this experiment (whose gate opens in
 /// finite time): DualSPHysics is at −0.9 %, +13.3 % and +16.7 % on the 1 m column; the
 /// two damped runs within one spacing of each other, since for water the viscous term is

@@ -7,9 +7,10 @@
 mod common;
 use common::{column, load, read_csv, run_scene};
 use grainflow_solver::geometry::ParticleKind;
-use grainflow_solver::output::manifest::RunStatus;
+use grainflow_solver::output::manifest::{Manifest, RunStatus};
 use grainflow_solver::pipeline::Simulation;
-use grainflow_solver::scene::ViscousSolver;
+use grainflow_solver::scene::{Scene, ViscousSolver};
+use std::path::Path;
 
 const RHO: f64 = 2450.0;
 const G: f64 = 9.81;
@@ -181,11 +182,7 @@ fn shipped_water_dam_break_stays_in_its_tank_and_its_front_follows_the_experimen
 }
 
 /// The bounds of the shipped water dam-break run to its end (see the test above).
-fn stays_in_its_tank(
-    scene: &grainflow_solver::scene::Scene,
-    m: &grainflow_solver::output::manifest::Manifest,
-    dir: &std::path::Path,
-) {
+fn stays_in_its_tank(scene: &Scene, m: &Manifest, dir: &Path) {
     println!("max speed {} m/s, max |n/n0 - 1| {}", m.accuracy.max_speed_m_s, m.accuracy.max_density_deviation);
     let (lo, hi) = scene.blocks[0].bounds();
     let bound = 2.0 * (2.0 * G * (hi[1] - lo[1])).sqrt();

@@ -17,8 +17,7 @@ const DENSITY_DEVIATION_BOUND: f64 = 0.05;
 
 /// Runs `cases/hard/{case}.toml` to `end_s` and checks it; returns the run.
 fn check(case: &str, end_s: &str, granular: bool) -> (Scene, Manifest, PathBuf) {
-    let end = format!("time.end_s={end_s}");
-    let scene = load(&format!("hard/{case}.toml"), &[&end, "output.snapshot_interval_s=0"]);
+    let scene = load(&format!("hard/{case}.toml"), &[&format!("time.end_s={end_s}"), "output.snapshot_interval_s=0"]);
     let (m, dir) = run_scene(&scene, &format!("hard-{case}"), 2);
     assert_eq!(m.status, RunStatus::Succeeded, "{case}: {}", m.message);
     assert!(m.accuracy.max_speed_m_s.is_finite() && m.accuracy.final_kinetic_energy_j_per_m.is_finite(), "{case}");
@@ -86,10 +85,11 @@ fn very_low_viscosity_water() {
 }
 
 /// The η_t = 5000 Pa·s collapse (`hard/eta_5000.toml`), checked as the others, run to its
-/// full end (1.5 s, about a second after the front stops), settles where the 2D scaling law of Lube et al. (2005, Phys. Rev. E 72,
-/// 041301) puts it: runout L (1 + 1.2 a) = 0.100 m for a = 1.25, within 15 % (the
-/// experiments scatter about that fit by ~10 %, and the column-resolution study measures
-/// a few per cent of resolution error at l = 2.5 mm; measured 0.1075 m).
+/// full end (1.5 s, about a second after the front stops), settles where the 2D scaling
+/// law of Lube et al. (2005, Phys. Rev. E 72, 041301) puts it: runout L (1 + 1.2 a) =
+/// 0.100 m for a = 1.25, within 15 % (the experiments scatter about that fit by ~10 %,
+/// and the column-resolution study measures a few per cent of resolution error at
+/// l = 2.5 mm; measured 0.1075 m).
 ///
 /// Its speed is bounded by 2 mm/s, which is *not* the 1 mm/s: the deposit's
 /// fastest particle (a surface grain rattled by equation-of-state noise) hovers at

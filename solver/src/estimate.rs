@@ -4,7 +4,7 @@
 //! cached by the caller.
 
 use crate::pipeline::Simulation;
-use crate::scene::{Scene, ViscousSolver};
+use crate::scene::{Scene, ViscousOperator, ViscousSolver};
 use crate::stages::viscous::explicit_limit;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -48,7 +48,13 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
                     .map(|m| m.eta_max_pa_s)
                     .or(scene.newtonian.as_ref().map(|n| n.viscosity_pa_s))
                     .unwrap_or(0.0);
-                explicit_limit(sim.lattice.laplacian_max_eigenvalue, eta / scene.material.density_kg_m3)
+                explicit_limit(
+                    match scene.numerics.viscous_operator {
+                        ViscousOperator::Laplacian => sim.lattice.laplacian_max_eigenvalue,
+                        ViscousOperator::FullStress => sim.lattice.full_stress_max_eigenvalue(),
+                    },
+                    eta / scene.material.density_kg_m3,
+                )
             } else {
                 f64::INFINITY
             };

@@ -60,6 +60,45 @@ impl LatticeConstants {
         }
     }
 
+    /// Largest eigenvalue of the `full_stress` viscous operator on the lattice, 1/m²: the
+    /// largest over wave vectors k of the 2×2 symbol (2D/(λ n0)) Σ_j (d + 2) w_j
+    /// (1 − cos k·r_j) e_j e_jᵀ, scanned on a grid over [0, π/l]² (the symbol is even and
+    /// 2π/l-periodic). It is 2.52 times the Laplacian's at re = 4 l, 2.60 at 3.5 l.
+    pub fn full_stress_max_eigenvalue(&self) -> f64 {
+        const SAMPLES: usize = 48;
+        let l = self.spacing_m;
+        let reach = (self.support_radius_m / l).ceil() as i64 + 1;
+        let mut pairs = Vec::new();
+        for dj in -reach..=reach {
+            for di in -reach..=reach {
+                let r = l * ((di * di + dj * dj) as f64).sqrt();
+                let w = if r > 0.0 { weight(r, self.support_radius_m) } else { 0.0 };
+                if w > 0.0 {
+                    pairs.push((di as f64, dj as f64, w, [di as f64 * l / r, dj as f64 * l / r]));
+                }
+            }
+        }
+        let mut largest: f64 = 0.0;
+        for a in 0..=SAMPLES {
+            for b in 0..=a {
+                let k = [
+                    std::f64::consts::PI * a as f64 / SAMPLES as f64,
+                    std::f64::consts::PI * b as f64 / SAMPLES as f64,
+                ];
+                let mut m = [0.0; 3];
+                for &(di, dj, w, e) in &pairs {
+                    let f = 4.0 * w * (1.0 - (k[0] * di + k[1] * dj).cos());
+                    m[0] += f * e[0] * e[0];
+                    m[1] += f * e[0] * e[1];
+                    m[2] += f * e[1] * e[1];
+                }
+                let mean = 0.5 * (m[0] + m[2]);
+                largest = largest.max(mean + (0.25 * (m[0] - m[2]).powi(2) + m[1] * m[1]).sqrt());
+            }
+        }
+        self.laplacian_coefficient() * largest
+    }
+
     /// Coefficient 2D/(λ n0) of the Laplacian model (Eq. 9), 1/m².
     pub fn laplacian_coefficient(&self) -> f64 {
         4.0 / (self.lambda_m2 * self.n0)

@@ -177,7 +177,14 @@ impl Simulation {
         let viscous = rheology.as_ref().map(|_| {
             let nm = &scene.numerics;
             let uniform = matches!(rheology, Some(Rheology::Newtonian));
-            Viscous::new(nm.viscous_solver, nm.viscosity_mean, nm.cg_tolerance, nm.cg_max_iterations, uniform)
+            Viscous::new(
+                &lattice,
+                (nm.viscous_solver, nm.viscous_operator),
+                nm.viscosity_mean,
+                nm.cg_tolerance,
+                nm.cg_max_iterations,
+                uniform,
+            )
         });
         let mut gates: Vec<(f64, usize)> =
             scene.walls.iter().enumerate().filter_map(|(i, w)| w.remove_at_s.map(|t| (t, i))).collect();

@@ -17,7 +17,7 @@ impl Simulation {
         let viscous_limit = match &self.viscous {
             Some(v) if matches!(v.treatment, ViscousSolver::Explicit | ViscousSolver::ExplicitCorrector) => {
                 let nu = reduce::max_by(material, |i| self.state.viscosity[i]).map_or(0.0, |(_, v)| v) / density;
-                explicit_limit(self.lattice.laplacian_max_eigenvalue, nu)
+                explicit_limit(v.max_eigenvalue, nu)
             }
             _ => f64::INFINITY,
         };

@@ -1,7 +1,9 @@
 //! The stages a step can run, in step order, and the plan: which of them this scene's
 //! pipeline runs (decided once, when the `Simulation` is built) and the wall time of each.
 
-use crate::scene::{NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousSolver};
+use crate::scene::{
+    NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousOperator, ViscousSolver,
+};
 use crate::statistics::StageTime;
 
 /// One stage of the WC-MPS step. The order of the variants is the order of the step.
@@ -119,6 +121,12 @@ impl Stage {
                 _ => "mu_i_rheology",
             },
             Stage::Predictor if !rheology => "gravity_predictor",
+            Stage::Predictor if scene.numerics.viscous_operator == ViscousOperator::FullStress => match solver {
+                ViscousSolver::Implicit => "viscous_implicit_cg_full_stress",
+                ViscousSolver::Substep => "viscous_substep_full_stress",
+                ViscousSolver::Explicit => "viscous_explicit_full_stress",
+                ViscousSolver::ExplicitCorrector => "gravity_predictor",
+            },
             Stage::Predictor => match solver {
                 ViscousSolver::Implicit => "viscous_implicit_cg",
                 ViscousSolver::Substep => "viscous_substep",

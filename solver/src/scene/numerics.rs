@@ -24,6 +24,10 @@ pub struct Numerics {
     /// `explicit_corrector` (explicit, fused into the pressure corrector's pass).
     #[serde(default)]
     pub viscous_solver: ViscousSolver,
+    /// The viscous operator: `laplacian` (the paper's Eq. 9, ∇·(η ∇u)) or `full_stress`
+    /// (the divergence of η (∇u + ∇uᵀ), which the Laplacian misses where η varies).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub viscous_operator: ViscousOperator,
     /// Pair viscosity between two particles: `arithmetic` or `harmonic` mean.
     #[serde(default)]
     pub viscosity_mean: ViscosityMean,
@@ -93,6 +97,18 @@ pub enum ViscousSolver {
     /// positions from the gravity-predicted velocities ũ: one pass instead of two, for
     /// fluids whose viscous increment is small against the pressure one (water).
     ExplicitCorrector,
+}
+
+/// Which divergence of the viscous stress the viscous term takes (docs/method.md §2).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscousOperator {
+    /// Σ_j η_ij (u_j − u_i) w_ij: ∇·(η ∇u), exact for the stress of a uniform η (Eq. 9).
+    #[default]
+    Laplacian,
+    /// Σ_j η_ij (d + 2) ((u_j − u_i)·e_ij) e_ij w_ij: ∇·(η (∇u + ∇uᵀ)) + ∇(η ∇·u), the
+    /// whole stress for a variable η, with a bulk viscosity 2η in 2D.
+    FullStress,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]

@@ -219,6 +219,17 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     {
         c.fail("numerics.shifting_coefficient", "is read only by numerics.particle_shifting = \"fickian\"");
     }
+    if n.viscous_operator == crate::scene::ViscousOperator::FullStress {
+        if scene.physics.rheology == RheologyKind::None {
+            c.fail("numerics.viscous_operator", "is read only when physics.rheology names a viscous term");
+        } else if n.viscous_solver == crate::scene::ViscousSolver::ExplicitCorrector {
+            c.fail(
+                "numerics.viscous_operator",
+                "full_stress runs with numerics.viscous_solver = \"implicit\", \"substep\" or \"explicit\"; \
+                 explicit_corrector sums the Laplacian form in the corrector's pass",
+            );
+        }
+    }
     if n.surface_points && n.pressure_gradient != crate::scene::PressureGradient::Consistent {
         c.fail(
             "numerics.surface_points",

@@ -16,6 +16,7 @@ pub mod strain_rate;
 pub mod surface_points;
 pub mod viscous;
 pub mod viscous_cg;
+pub mod viscous_full_stress;
 pub mod wall_motion;
 pub mod wall_velocity;
 pub mod well_posedness;

@@ -1,8 +1,9 @@
 //! The viscous term ∇·τ / ρ of the predictor (Eq. 3) as the Laplacian model (Eq. 9) with
 //! a pair viscosity η_ij (arithmetic or harmonic mean of the two particles):
-//! (∇·τ)_i = 2D/(λ n0) Σ_j η_ij (u_j − u_i) w_ij, with solid particles at their mirrored
-//! no-slip velocity (see `wall_velocity`), taken from the start of the step so that the
-//! implicit system stays symmetric positive definite.
+//! (∇·τ)_i = 2D/(λ n0) Σ_j η_ij (u_j − u_i) w_ij, or as the `full_stress` operator, which
+//! takes (d + 2) ((u_j − u_i)·e_ij) e_ij in place of u_j − u_i; solid particles at their
+//! mirrored no-slip velocity (see `wall_velocity`), taken from the start of the step so
+//! that the implicit system stays symmetric positive definite.
 //!
 //! Three treatments: `implicit` solves (I − Δt/ρ L) u* = ũ by Jacobi-preconditioned
 //! conjugate gradients (the system is symmetric positive definite; `viscous_cg`);
@@ -16,11 +17,16 @@
 
 use super::StageContext;
 use super::viscous_cg::System;
+use crate::kernel::LatticeConstants;
 use crate::neighbours::CHUNK;
 use crate::pairs::for_each_pair;
 use crate::reduce;
-use crate::scene::{ViscosityMean, ViscousSolver};
+use crate::scene::{ViscosityMean, ViscousOperator, ViscousSolver};
 use rayon::prelude::*;
+
+/// d + 2 of the `full_stress` pair term (d = 2): its kernel sum then has the Laplacian's
+/// normalisation 2D/(λ n0) (docs/method.md §2).
+pub const FULL_STRESS_FACTOR: f64 = 4.0;
 
 /// Safety factor applied to the explicit stability limit Δt < 2 / (ν λ_max).
 pub const EXPLICIT_SAFETY: f64 = 0.9;
@@ -37,6 +43,10 @@ pub struct ViscousReport {
 /// Scratch and settings of the viscous stage.
 pub struct Viscous {
     pub treatment: ViscousSolver,
+    pub operator: ViscousOperator,
+    /// Largest eigenvalue of the operator (without η/ρ) on the lattice, 1/m²: the explicit
+    /// stability limit's.
+    pub max_eigenvalue: f64,
     pub mean: ViscosityMean,
     pub tolerance: f64,
     pub max_iterations: u32,
@@ -76,14 +86,21 @@ pub fn explicit_limit(laplacian_max_eigenvalue: f64, kinematic_viscosity: f64) -
 
 impl Viscous {
     pub fn new(
-        treatment: ViscousSolver,
+        lattice: &LatticeConstants,
+        (treatment, operator): (ViscousSolver, ViscousOperator),
         mean: ViscosityMean,
         tolerance: f64,
         max_iterations: u32,
         uniform_viscosity: bool,
     ) -> Self {
+        let max_eigenvalue = match operator {
+            ViscousOperator::Laplacian => lattice.laplacian_max_eigenvalue,
+            ViscousOperator::FullStress => lattice.full_stress_max_eigenvalue(),
+        };
         Self {
             treatment,
+            operator,
+            max_eigenvalue,
             mean,
             tolerance,
             max_iterations,
@@ -142,7 +159,12 @@ impl Viscous {
                     return ViscousReport { iterations: 0, relative_residual: bound, substeps: 0, converged: true };
                 }
                 let (mean, tol, max_it) = (self.mean, self.tolerance, self.max_iterations);
-                self.system.solve(
+                let solve = match self.operator {
+                    ViscousOperator::Laplacian => System::solve,
+                    ViscousOperator::FullStress => System::solve_full_stress,
+                };
+                solve(
+                    &mut self.system,
                     ctx,
                     position,
                     viscosity,
@@ -157,13 +179,17 @@ impl Viscous {
             ViscousSolver::ExplicitCorrector => ViscousReport { converged: true, ..Default::default() },
             ViscousSolver::Substep | ViscousSolver::Explicit => {
                 let nu_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v) / density;
-                let limit = explicit_limit(ctx.lattice.laplacian_max_eigenvalue, nu_max);
+                let limit = explicit_limit(self.max_eigenvalue, nu_max);
                 let substeps =
                     if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
                 for _ in 0..substeps {
-                    let once =
-                        if self.uniform_viscosity { Self::explicit_once::<true> } else { Self::explicit_once::<false> };
+                    let once = match (self.operator, self.uniform_viscosity) {
+                        (ViscousOperator::Laplacian, true) => Self::explicit_once::<true, false>,
+                        (ViscousOperator::Laplacian, false) => Self::explicit_once::<false, false>,
+                        (ViscousOperator::FullStress, true) => Self::explicit_once::<true, true>,
+                        (ViscousOperator::FullStress, false) => Self::explicit_once::<false, true>,
+                    };
                     once(self, ctx, position, viscosity, material, sub_dt / density * lap, solid_velocity, velocity);
                 }
                 ViscousReport { iterations: 0, relative_residual: 0.0, substeps, converged: true }
@@ -172,9 +198,10 @@ impl Viscous {
     }
 
     /// One forward-Euler update u_i += Σ_j scale η_ij w_ij (u_j − u_i) in a single pass;
-    /// `UNIFORM`: every η_ij is η_i (the same bits without reading the neighbours' η).
+    /// `UNIFORM`: every η_ij is η_i (the same bits without reading the neighbours' η);
+    /// `FULL_STRESS`: (d + 2) ((u_j − u_i)·e_ij) e_ij in place of u_j − u_i.
     #[allow(clippy::too_many_arguments)]
-    fn explicit_once<const UNIFORM: bool>(
+    fn explicit_once<const UNIFORM: bool, const FULL_STRESS: bool>(
         &mut self,
         ctx: &StageContext,
         position: &[[f64; 2]],
@@ -204,8 +231,17 @@ impl Viscous {
                         let eta = if p.j < material { pair_viscosity(mean, eta_i, viscosity[p.j]) } else { eta_i };
                         scale * eta * p.w
                     };
-                    s[0] += a * (uj[0] - ui[0]);
-                    s[1] += a * (uj[1] - ui[1]);
+                    let du = [uj[0] - ui[0], uj[1] - ui[1]];
+                    if FULL_STRESS {
+                        // p.r2 > 0: two particles never share a position (the guards stop a
+                        // run before); an entry beyond re has w = 0 and adds an exact zero.
+                        let a = a * FULL_STRESS_FACTOR * (du[0] * p.d[0] + du[1] * p.d[1]) / p.r2;
+                        s[0] += a * p.d[0];
+                        s[1] += a * p.d[1];
+                    } else {
+                        s[0] += a * du[0];
+                        s[1] += a * du[1];
+                    }
                 });
                 *out = s;
             }

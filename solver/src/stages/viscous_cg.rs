@@ -21,26 +21,31 @@ use rayon::prelude::*;
 pub(super) struct System {
     /// a_ij = Δt/ρ · 2D/(λ n0) · η_ij w_ij per list entry of the material rows (0 for a
     /// solid j once the build has moved its share to the right-hand side).
-    coef: Vec<f32>,
+    pub(super) coef: Vec<f32>,
     /// 1 + Σ_j a_ij: the diagonal of A and the Jacobi preconditioner.
     diag: Vec<f64>,
-    r: Vec<[f64; 2]>,
-    p: Vec<[f64; 2]>,
-    q: Vec<[f64; 2]>,
+    /// The `full_stress` system's blocks K_ij = [xx, xy, yy] per list entry (zero for a
+    /// solid j), its diagonal blocks I + Σ_j K_ij and their inverses, the preconditioner.
+    pub(super) block: Vec<[f32; 3]>,
+    pub(super) block_diag: Vec<[f64; 3]>,
+    pub(super) block_inverse: Vec<[f64; 3]>,
+    pub(super) r: Vec<[f64; 2]>,
+    pub(super) p: Vec<[f64; 2]>,
+    pub(super) q: Vec<[f64; 2]>,
     /// δ = u* − ũ of the last solve; during a solve, the iterate.
-    increment: Vec<[f64; 2]>,
+    pub(super) increment: Vec<[f64; 2]>,
     /// `coef` holds this step's kernel weights w_ij (written by the strain-rate pass at the
     /// same positions), so the build need not recompute them.
-    stored_weights: bool,
+    pub(super) stored_weights: bool,
 }
 
 #[inline(always)]
-fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+pub(super) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
 
 /// Component-wise sum of chunk partials, in chunk order.
-fn ordered_sum<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
+pub(super) fn ordered_sum<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
     let mut s = [0.0; K];
     for p in parts {
         for k in 0..K {

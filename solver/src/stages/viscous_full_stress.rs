@@ -1,0 +1,366 @@
+//! The implicit `full_stress` viscous system (I − Δt/ρ F) u* = ũ, F the pair operator
+//! (d + 2) Σ_j η_ij w_ij ((u_j − u_i)·e_ij) e_ij, which couples the two components: its
+//! coefficients are 2×2 blocks K_ij = (d + 2) a_ij e_ij e_ijᵀ, symmetric positive
+//! semi-definite, so A = I + Σ K is symmetric positive definite and block-Jacobi
+//! preconditioned CG applies as for the Laplacian (`viscous_cg`), in the same increment
+//! form, warm start and fixed-order reductions.
+
+// Rows of the compressed neighbour list are walked by entry index, which addresses the
+// list and its coefficients together.
+#![allow(clippy::needless_range_loop)]
+
+use super::StageContext;
+use super::viscous::{FULL_STRESS_FACTOR, ViscousReport, pair_viscosity};
+use super::viscous_cg::{System, dot, ordered_sum};
+use crate::kernel::weight;
+use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, NeighbourList};
+use crate::scene::ViscosityMean;
+use rayon::prelude::*;
+
+/// A symmetric 2×2 matrix [xx, xy, yy].
+type Sym = [f64; 3];
+
+#[inline(always)]
+fn times(m: Sym, v: [f64; 2]) -> [f64; 2] {
+    [m[0] * v[0] + m[1] * v[1], m[1] * v[0] + m[2] * v[1]]
+}
+
+/// Inverse of a symmetric positive definite 2×2 matrix.
+#[inline(always)]
+fn inverse(m: Sym) -> Sym {
+    let det = m[0] * m[2] - m[1] * m[1];
+    [m[2] / det, -m[1] / det, m[0] / det]
+}
+
+impl System {
+    /// Solves the `full_stress` system for u* and writes it over `velocity[..material]`
+    /// (ũ on entry); arguments as `System::solve`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_full_stress(
+        &mut self,
+        ctx: &StageContext,
+        position: &[[f64; 2]],
+        viscosity: &[f64],
+        material: usize,
+        scale: f64,
+        settings: (ViscosityMean, f64, u32),
+        solid_velocity: &[[f64; 2]],
+        velocity: &mut [[f64; 2]],
+    ) -> ViscousReport {
+        let (mean, tolerance, max_iterations) = settings;
+        let nl = ctx.neighbours;
+        if self.increment.len() != material {
+            self.forget_warm_start();
+            self.increment.resize(material, [0.0; 2]);
+        }
+        self.coef.resize(nl.start[material], 0.0);
+        self.block.resize(nl.start[material], [0.0; 3]);
+        self.block_diag.resize(material, [0.0; 3]);
+        self.block_inverse.resize(material, [0.0; 3]);
+        for v in [&mut self.r, &mut self.p, &mut self.q] {
+            v.resize(material, [0.0; 2]);
+        }
+        let u = &velocity[..material];
+        let [bb, mut rr, mut rz] =
+            self.build_blocks(ctx, position, viscosity, material, scale, mean, solid_velocity, u);
+        let scale_b = if bb > 0.0 { bb.sqrt() } else { 1.0 };
+        let mut report = ViscousReport::default();
+        let mut residual = rr.sqrt() / scale_b;
+        while residual > tolerance && report.iterations < max_iterations {
+            let pq = self.apply_blocks(nl, material);
+            if pq.is_nan() || pq <= 0.0 {
+                break;
+            }
+            let alpha = rz / pq;
+            let [rr_new, rz_new] = self.update_blocks(alpha);
+            rr = rr_new;
+            report.iterations += 1;
+            residual = rr.sqrt() / scale_b;
+            if residual <= tolerance {
+                break;
+            }
+            let beta = rz_new / rz;
+            rz = rz_new;
+            let (p, r, inv) = (&mut self.p, &self.r, &self.block_inverse);
+            p.par_chunks_mut(CHUNK).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, chunk)| {
+                for (k, p) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let z = times(inv[i], r[i]);
+                    *p = [z[0] + beta * p[0], z[1] + beta * p[1]];
+                }
+            });
+        }
+        report.relative_residual = residual;
+        report.converged = residual <= tolerance;
+        for (u, d) in velocity[..material].iter_mut().zip(&self.increment) {
+            u[0] += d[0];
+            u[1] += d[1];
+        }
+        report
+    }
+
+    /// One pass over the material rows: the blocks K_ij, the inverse of each diagonal
+    /// block, the right-hand side F ũ and the initial residual r = F ũ − A δ₀, z = p =
+    /// D⁻¹ r. Returns (|ũ + S|², |r|², r·z), S being the solids' share of F.
+    #[allow(clippy::too_many_arguments)]
+    fn build_blocks(
+        &mut self,
+        ctx: &StageContext,
+        position: &[[f64; 2]],
+        viscosity: &[f64],
+        material: usize,
+        scale: f64,
+        mean: ViscosityMean,
+        solid_velocity: &[[f64; 2]],
+        u: &[[f64; 2]],
+    ) -> [f64; 3] {
+        let (re, nl) = (ctx.support_radius(), ctx.neighbours);
+        let inc = &self.increment;
+        let weights = std::mem::take(&mut self.stored_weights).then_some(&self.coef[..]);
+        let blocks = nl.entry_chunks_mut(material, &mut self.block);
+        let parts: Vec<[f64; 3]> = self
+            .block_inverse
+            .par_chunks_mut(CHUNK)
+            .zip(self.block_diag.par_chunks_mut(CHUNK))
+            .zip(self.r.par_chunks_mut(CHUNK))
+            .zip(self.p.par_chunks_mut(CHUNK))
+            .zip(blocks)
+            .enumerate()
+            .map(|(c, ((((inv, block_diag), r), p), block))| {
+                let offset = nl.start[c * CHUNK];
+                let mut part = [0.0; 3];
+                for k in 0..inv.len() {
+                    let i = c * CHUNK + k;
+                    let (pi, ui, eta_i) = (position[i], u[i], viscosity[i]);
+                    let (mut diag, mut rhs, mut coupled, mut solid) = ([1.0, 0.0, 1.0], [0.0; 2], [0.0; 2], [0.0; 2]);
+                    let list = nl.neighbours(i);
+                    for e in nl.start[i]..nl.start[i + 1] {
+                        let j = list[e - nl.start[i]] as usize;
+                        let d = ctx.space.delta(pi, position[j]);
+                        let r2 = d[0] * d[0] + d[1] * d[1];
+                        let w = match weights {
+                            Some(stored) => stored[e] as f64,
+                            None => weight(r2.sqrt(), re),
+                        };
+                        // A no-slip wall carries the material's own stress: solid
+                        // neighbours (j >= material) use the material particle's viscosity.
+                        let eta = if j < material { pair_viscosity(mean, eta_i, viscosity[j]) } else { eta_i };
+                        let a = if w > 0.0 { scale * eta * w * FULL_STRESS_FACTOR / r2 } else { 0.0 };
+                        let kij = [(a * d[0] * d[0]) as f32, (a * d[0] * d[1]) as f32, (a * d[1] * d[1]) as f32];
+                        block[e - offset] = if j < material { kij } else { [0.0; 3] };
+                        let kij = [kij[0] as f64, kij[1] as f64, kij[2] as f64];
+                        for (s, v) in diag.iter_mut().zip(kij) {
+                            *s += v;
+                        }
+                        let uj = if j < material {
+                            let t = times(kij, inc[j]);
+                            coupled = [coupled[0] + t[0], coupled[1] + t[1]];
+                            u[j]
+                        } else {
+                            let t = times(kij, solid_velocity[j]);
+                            solid = [solid[0] + t[0], solid[1] + t[1]];
+                            solid_velocity[j]
+                        };
+                        let t = times(kij, [uj[0] - ui[0], uj[1] - ui[1]]);
+                        rhs = [rhs[0] + t[0], rhs[1] + t[1]];
+                    }
+                    let ad = times(diag, inc[i]);
+                    let ri = [rhs[0] - (ad[0] - coupled[0]), rhs[1] - (ad[1] - coupled[1])];
+                    block_diag[k] = diag;
+                    inv[k] = inverse(diag);
+                    let zi = times(inv[k], ri);
+                    r[k] = ri;
+                    p[k] = zi;
+                    let b = [ui[0] + solid[0], ui[1] + solid[1]];
+                    part[0] += dot(b, b);
+                    part[1] += dot(ri, ri);
+                    part[2] += dot(ri, zi);
+                }
+                part
+            })
+            .collect();
+        ordered_sum(&parts)
+    }
+
+    /// q = A p over material rows, q_i = D_i p_i − Σ_{j material} K_ij p_j; returns p·q.
+    fn apply_blocks(&mut self, nl: &NeighbourList, material: usize) -> f64 {
+        let (block, diag, p) = (&self.block, &self.block_diag, &self.p);
+        let parts: Vec<[f64; 1]> = self
+            .q
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut pq = 0.0;
+                for (k, out) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    // Solid entries hold zero blocks (their share is in the right-hand side):
+                    // they are read against the last material p, without a branch.
+                    let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
+                    let mut s = [0.0; 2];
+                    for (n, &j) in list.iter().enumerate() {
+                        let b = block[e0 + n];
+                        let pj = p[(j as usize).min(last)];
+                        let t = times([b[0] as f64, b[1] as f64, b[2] as f64], pj);
+                        s = [s[0] + t[0], s[1] + t[1]];
+                    }
+                    let d = times(diag[i], p[i]);
+                    let v = [d[0] - s[0], d[1] - s[1]];
+                    *out = v;
+                    pq += dot(p[i], v);
+                }
+                [pq]
+            })
+            .collect();
+        ordered_sum(&parts)[0]
+    }
+
+    /// δ += α p, r −= α q; returns (|r|², r·z) with z = D⁻¹ r.
+    fn update_blocks(&mut self, alpha: f64) -> [f64; 2] {
+        let (p, q, inv) = (&self.p, &self.q, &self.block_inverse);
+        let parts: Vec<[f64; 2]> = self
+            .increment
+            .par_chunks_mut(CHUNK)
+            .zip(self.r.par_chunks_mut(CHUNK))
+            .with_min_len(ELEMENTWISE_MIN_CHUNKS)
+            .enumerate()
+            .map(|(c, (inc, r))| {
+                let mut part = [0.0; 2];
+                for k in 0..inc.len() {
+                    let i = c * CHUNK + k;
+                    inc[k][0] += alpha * p[i][0];
+                    inc[k][1] += alpha * p[i][1];
+                    r[k][0] -= alpha * q[i][0];
+                    r[k][1] -= alpha * q[i][1];
+                    let z = times(inv[i], r[k]);
+                    part[0] += dot(r[k], r[k]);
+                    part[1] += dot(r[k], z);
+                }
+                part
+            })
+            .collect();
+        ordered_sum(&parts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::viscous::Viscous;
+    use super::*;
+    use crate::kernel::LatticeConstants;
+    use crate::neighbours::{NeighbourList, Space};
+    use crate::scene::{ViscousOperator, ViscousSolver};
+
+    const L: f64 = 0.01;
+    /// Extension rate of u = (ε x, −ε y), 1/s.
+    const EPSILON: f64 = 0.5;
+    /// η = η0 (1 + kx x + ky y), Pa·s and 1/m.
+    const ETA0: f64 = 2.0;
+    const K: [f64; 2] = [2.0, 3.0];
+    const DENSITY: f64 = 1000.0;
+
+    /// A 21 × 21 square lattice at spacing L centred on the origin, each particle moved by
+    /// up to `jitter` L in each direction (a fixed pseudo-random sequence).
+    fn lattice_block(jitter: f64) -> Vec<[f64; 2]> {
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut position = Vec::new();
+        for j in -10..=10 {
+            for i in -10..=10 {
+                position.push([(i as f64 + 2.0 * jitter * next()) * L, (j as f64 + 2.0 * jitter * next()) * L]);
+            }
+        }
+        position
+    }
+
+    /// Velocities after one viscous update of the extension u = (ε x, −ε y) in the
+    /// linearly varying η, and the update's report.
+    fn update(
+        position: &[[f64; 2]],
+        treatment: ViscousSolver,
+        operator: ViscousOperator,
+        dt: f64,
+    ) -> (Vec<[f64; 2]>, ViscousReport) {
+        let re = 4.0 * L;
+        let space = Space { period_x_m: None, min_m: [-1.0, -1.0] };
+        let n = position.len();
+        let mut list = NeighbourList::default();
+        list.build(position, n, n, re, space);
+        let lattice = LatticeConstants::new(L, re);
+        let ctx = StageContext { lattice: &lattice, space, neighbours: &list };
+        let viscosity: Vec<f64> = position.iter().map(|r| ETA0 * (1.0 + K[0] * r[0] + K[1] * r[1])).collect();
+        let mut velocity: Vec<[f64; 2]> = position.iter().map(|r| [EPSILON * r[0], -EPSILON * r[1]]).collect();
+        let mut viscous = Viscous::new(&lattice, (treatment, operator), ViscosityMean::Arithmetic, 1e-12, 500, false);
+        let report = viscous.advance(&ctx, position, &viscosity, n, dt, DENSITY, &vec![[0.0; 2]; n], &mut velocity);
+        (velocity, report)
+    }
+
+    /// (∇·τ)_i of particle i from one explicit update: ρ (u_new − u) / Δt.
+    fn divergence(position: &[[f64; 2]], operator: ViscousOperator, i: usize) -> [f64; 2] {
+        let dt = 1e-3;
+        let (u, _) = update(position, ViscousSolver::Explicit, operator, dt);
+        let r = position[i];
+        [(u[i][0] - EPSILON * r[0]) * DENSITY / dt, (u[i][1] + EPSILON * r[1]) * DENSITY / dt]
+    }
+
+    /// Reference: calculus. For u = (ε x, −ε y) (∇·u = 0) and η linear, the divergence of
+    /// the whole stress η (∇u + ∇uᵀ) is 2 ε (∂η/∂x, −∂η/∂y); ∇·(η ∇u), which the Laplacian
+    /// models, is half of it: the Laplacian carries half the normal stress of an
+    /// extension. The Laplacian's kernel sum is exact here (the square lattice's second
+    /// moments are isotropic, so to rounding); the full form's rests on the fourth moments,
+    /// Σ w r² e_x⁴ / Σ w r² = 0.380 on this lattice at re = 4 l against the isotropic 3/8,
+    /// which puts it 4.0 % high: the tolerance is 5 %.
+    #[test]
+    fn full_stress_operator_carries_the_whole_normal_stress_of_an_extension() {
+        let position = lattice_block(0.0);
+        let centre = position.len() / 2;
+        let whole = [2.0 * EPSILON * ETA0 * K[0], -2.0 * EPSILON * ETA0 * K[1]];
+        let full = divergence(&position, ViscousOperator::FullStress, centre);
+        let laplacian = divergence(&position, ViscousOperator::Laplacian, centre);
+        for a in 0..2 {
+            let error = full[a] / whole[a] - 1.0;
+            assert!(error.abs() < 0.05, "full stress, component {a}: {:.4} against {:.4}", full[a], whole[a]);
+            let half = 0.5 * whole[a];
+            assert!((laplacian[a] - half).abs() < 1e-9 * half.abs(), "Laplacian, component {a}: {}", laplacian[a]);
+        }
+    }
+
+    /// The implicit block system solves (I − Δt/ρ F) u* = ũ: on a disordered arrangement
+    /// its increment differs from the explicit update's by O(Δt²), so the relative
+    /// difference falls tenfold with Δt (measured 1.49 % at Δt η0/(ρ l²) = 0.01, the edges'
+    /// one-sided rows the largest, and 0.16 % at a tenth of it; bounds 2 % and a fifth of
+    /// the first), and every solve converges; a step ten thousand times longer still
+    /// converges and leaves u* with no more kinetic energy than ũ (the operator dissipates).
+    #[test]
+    fn implicit_full_stress_solve_agrees_with_the_explicit_update_and_dissipates() {
+        let position = lattice_block(0.15);
+        let start = |r: [f64; 2]| [EPSILON * r[0], -EPSILON * r[1]];
+        let difference = |dt: f64| {
+            let (explicit, _) = update(&position, ViscousSolver::Explicit, ViscousOperator::FullStress, dt);
+            let (implicit, report) = update(&position, ViscousSolver::Implicit, ViscousOperator::FullStress, dt);
+            assert!(report.converged && report.iterations > 0, "{report:?}");
+            let (mut worst, mut scale) = (0.0f64, 0.0f64);
+            for (i, &r) in position.iter().enumerate() {
+                let u0 = start(r);
+                let de = [explicit[i][0] - u0[0], explicit[i][1] - u0[1]];
+                let di = [implicit[i][0] - u0[0], implicit[i][1] - u0[1]];
+                worst = worst.max((di[0] - de[0]).hypot(di[1] - de[1]));
+                scale = scale.max(de[0].hypot(de[1]));
+            }
+            worst / scale
+        };
+        let dt = 0.01 * DENSITY * L * L / ETA0;
+        let (coarse, fine) = (difference(dt), difference(0.1 * dt));
+        println!("implicit against explicit: {:.3} % at dt, {:.3} % at dt/10", 100.0 * coarse, 100.0 * fine);
+        assert!(coarse < 0.02 && fine < 0.2 * coarse, "{coarse:.3e} at dt, {fine:.3e} at dt/10");
+        let (stiff, report) = update(&position, ViscousSolver::Implicit, ViscousOperator::FullStress, 1e4 * dt);
+        assert!(report.converged, "{report:?}");
+        let energy = |u: &[[f64; 2]]| u.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>();
+        let before: Vec<[f64; 2]> = position.iter().map(|&r| start(r)).collect();
+        assert!(energy(&stiff) <= energy(&before), "the stiff step added kinetic energy");
+    }
+}

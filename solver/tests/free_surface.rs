@@ -2,7 +2,8 @@
 //! free-surface treatments (continuity number density with density diffusion, consistent
 //! pressure gradient, tangential no-slip wall; docs/method.md, "Free-surface treatments"),
 //! against hydrostatics, and the paper's own scheme beside it; the shipped water dam-break
-//! in its tank and against Koshizuka & Oka's experiment; the a = 0.5 column's plateau.
+//! in its tank and against Koshizuka & Oka's experiment; the a = 0.5 column's plateau;
+//! the a = 1.25 column's summit with the full-stress viscous operator.
 
 mod common;
 use common::{column, load, read_csv, run_scene};
@@ -242,4 +243,62 @@ fn a_low_columns_plateau_stays_put_with_the_treatments_and_a_stiffer_cap() {
     let sink = (start - plateau(&sim)) / l;
     println!("a = 0.5 plateau sank {sink:.3} l by 0.6 s");
     assert!(sink.abs() <= 0.5, "the plateau moved {sink:.3} l (bound 0.5 l)");
+}
+
+/// The paper's column (a = 1.25, `cases/column_collapse.toml`) with the treatments and
+/// η_t = 5000 Pa·s of the plateau test, its viscous term once as the paper's Laplacian
+/// and once as the divergence of the whole stress (`numerics.viscous_operator =
+/// "full_stress"`). The Laplacian carries half the normal stress by which the column
+/// resists its spreading (docs/method.md §2, "The full-stress viscous operator").
+/// Reference: Lube et al. (2005)'s summit H∞ = a^(2/5) L0 = 0.0437 m and runout
+/// L0 (1 + 1.2 a) = 0.100 m (deposits at 0.6 s, as in `studies/column_aspect*.toml`).
+/// Bounds: the full stress brings the summit at least 10 points of error nearer the
+/// experiment; its runout, shortened by the spreading's added resistance, stays within
+/// 10 % of the Laplacian's. Measured: summit 0.0264 m (−39.6 %) → 0.0333 m (−23.8 %),
+/// runout 0.0825 → 0.0775 m (−6.1 %; 3.7 % at l = 1.77 mm, where both are nearer the
+/// law). The study at a = 0.5 to 4 and two spacings is in docs/accuracy.md.
+#[test]
+fn full_stress_raises_the_columns_summit_toward_the_experiment() {
+    let deposit = |operator: &str| {
+        let scene = load(
+            "column_collapse.toml",
+            &[
+                "output.snapshot_interval_s=0",
+                TREATMENTS[0],
+                "numerics.pressure_gradient=\"corrected\"",
+                TREATMENTS[2],
+                "mu_i.eta_max_pa_s=5000.0",
+                &format!("numerics.viscous_operator=\"{operator}\""),
+            ],
+        );
+        let (m, dir) = run_scene(&scene, &format!("column_{operator}"), 1);
+        assert_eq!(m.status, RunStatus::Succeeded, "{operator}: {}", m.message);
+        let (h, rows) = read_csv(&dir.join("probes/surface.csv"));
+        let (ct, cx, cs) = (column(&h, "time_s"), column(&h, "x_m"), column(&h, "surface_y_m"));
+        let last = rows.iter().map(|r| r[ct]).fold(f64::MIN, f64::max);
+        let l = scene.numerics.particle_spacing_m;
+        // The deposit: bins at least two layers thick (lone grains ahead are not it); its
+        // right-hand front, as the study measures it.
+        let bins = rows.iter().filter(|r| r[ct] == last && r[cs] >= 2.0 * l);
+        let (runout, summit) = bins.fold((0.0f64, 0.0f64), |(x, y), r| (x.max(r[cx]), y.max(r[cs])));
+        (runout, summit)
+    };
+    let ((lap_runout, lap_summit), (full_runout, full_summit)) = std::thread::scope(|s| {
+        let laplacian = s.spawn(|| deposit("laplacian"));
+        let full = s.spawn(|| deposit("full_stress"));
+        (laplacian.join().unwrap(), full.join().unwrap())
+    });
+    // Half-width L0 = 0.04 m, a = 1.25.
+    let (law_summit, law_runout) = (0.04 * 1.25f64.powf(0.4), 0.04 * (1.0 + 1.2 * 1.25));
+    let error = |summit: f64| summit / law_summit - 1.0;
+    println!(
+        "summit {lap_summit:.4} m ({:+.1} %) -> {full_summit:.4} m ({:+.1} %); runout {lap_runout:.4} -> {full_runout:.4} m (law {law_runout:.4})",
+        100.0 * error(lap_summit),
+        100.0 * error(full_summit)
+    );
+    assert!(
+        error(full_summit).abs() <= error(lap_summit).abs() - 0.10,
+        "summit {full_summit:.4} m with the full stress, {lap_summit:.4} m with the Laplacian (law {law_summit} m)"
+    );
+    assert!((full_runout / lap_runout - 1.0).abs() <= 0.10, "runout {lap_runout:.4} -> {full_runout:.4} m");
 }

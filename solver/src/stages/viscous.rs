@@ -232,7 +232,8 @@ impl Viscous {
                         scale * eta * p.w
                     };
                     let du = [uj[0] - ui[0], uj[1] - ui[1]];
-                    if FULL_STRESS {
+                    // Solid neighbours keep the Laplacian's pair term (see `viscous_full_stress`).
+                    if FULL_STRESS && p.j < material {
                         // p.r2 > 0: two particles never share a position (the guards stop a
                         // run before); an entry beyond re has w = 0 and adds an exact zero.
                         let a = a * FULL_STRESS_FACTOR * (du[0] * p.d[0] + du[1] * p.d[1]) / p.r2;

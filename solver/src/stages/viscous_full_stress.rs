@@ -3,7 +3,8 @@
 //! coefficients are 2×2 blocks K_ij = (d + 2) a_ij e_ij e_ijᵀ, symmetric positive
 //! semi-definite, so A = I + Σ K is symmetric positive definite and block-Jacobi
 //! preconditioned CG applies as for the Laplacian (`viscous_cg`), in the same increment
-//! form, warm start and fixed-order reductions.
+//! form, warm start and fixed-order reductions. Solid neighbours keep the Laplacian's
+//! pair term (a scalar block).
 
 // Rows of the compressed neighbour list are walked by entry index, which addresses the
 // list and its coefficients together.
@@ -144,9 +145,18 @@ impl System {
                         };
                         // A no-slip wall carries the material's own stress: solid
                         // neighbours (j >= material) use the material particle's viscosity.
-                        let eta = if j < material { pair_viscosity(mean, eta_i, viscosity[j]) } else { eta_i };
-                        let a = if w > 0.0 { scale * eta * w * FULL_STRESS_FACTOR / r2 } else { 0.0 };
-                        let kij = [(a * d[0] * d[0]) as f32, (a * d[0] * d[1]) as f32, (a * d[1] * d[1]) as f32];
+                        // They take the Laplacian's pair term a_ij I, not the projection: their
+                        // velocity mirrors the particle's own, and projected on a pair direction
+                        // that is not normal to the wall, the implicit solve can turn and grow
+                        // it (by up to √2 a step; a lone grain on the floor was thrown).
+                        let kij = if j < material {
+                            let eta = pair_viscosity(mean, eta_i, viscosity[j]);
+                            let a = if w > 0.0 { scale * eta * w * FULL_STRESS_FACTOR / r2 } else { 0.0 };
+                            [(a * d[0] * d[0]) as f32, (a * d[0] * d[1]) as f32, (a * d[1] * d[1]) as f32]
+                        } else {
+                            let a = (scale * eta_i * w) as f32;
+                            [a, 0.0, a]
+                        };
                         block[e - offset] = if j < material { kij } else { [0.0; 3] };
                         let kij = [kij[0] as f64, kij[1] as f64, kij[2] as f64];
                         for (s, v) in diag.iter_mut().zip(kij) {

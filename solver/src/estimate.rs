@@ -51,7 +51,7 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
                 explicit_limit(
                     match scene.numerics.viscous_operator {
                         ViscousOperator::Laplacian => sim.lattice.laplacian_max_eigenvalue,
-                        ViscousOperator::FullStress => sim.lattice.full_stress_max_eigenvalue(),
+                        ViscousOperator::FullStress => 1.5 * sim.lattice.full_stress_max_eigenvalue(),
                     },
                     eta / scene.material.density_kg_m3,
                 )

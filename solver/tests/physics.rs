@@ -60,6 +60,15 @@ fn periodic_incline_with_the_partially_regularised_law_matches_its_steady_profil
     assert_steady_incline("incline-regularised", 24.5, &["mu_i.law=\"partially_regularised\""]);
 }
 
+/// The full-stress viscous operator (`numerics.viscous_operator`, docs/method.md §2) adds
+/// (∇u)ᵀ ∇η to the Laplacian's ∇·(η ∇u), and in the incline's simple shear u = (u(y), 0)
+/// that term is zero: the analytic steady profile is the same, and so are the bounds of
+/// the test above, for the same reasons.
+#[test]
+fn periodic_incline_with_the_full_stress_operator_matches_the_analytic_steady_profile() {
+    assert_steady_incline("incline-full-stress", 24.5, &["numerics.viscous_operator=\"full_stress\""]);
+}
+
 /// Particle shifting (`numerics.particle_shifting`, docs/method.md "Free-surface
 /// treatments") keeps the steeper incline at θ = 26° steady: with the paper's scheme its
 /// rows' pressures alternate, a low row slips once μ saturates, and the flow overshoots
@@ -119,6 +128,7 @@ fn assert_incline_profile(label: &str, theta_deg: f64, end_s: f64, times: &str, 
         mus.push(mean(cmu));
     }
     let l2 = (err2 / ref2).sqrt();
+    println!("{label}: velocity L2 error {l2:.4} against the analytic profile");
     assert!(l2 < 0.10, "velocity L2 error {:.3} against the analytic profile", l2);
 
     let n = ys.len() as f64;

@@ -16,6 +16,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::StageContext;
+use super::stress_moment::{self, Correction};
 use super::viscous_cg::System;
 use crate::kernel::LatticeConstants;
 use crate::neighbours::CHUNK;
@@ -53,6 +54,8 @@ pub struct Viscous {
     /// Every particle has the same viscosity (a Newtonian fluid), so η_ij = η throughout.
     pub uniform_viscosity: bool,
     system: System,
+    /// The `full_stress` operator's fourth-moment corrections 𝒫_i of this step.
+    moment: Vec<Correction>,
     /// Velocities of the explicit update being written (the old ones are still read).
     next: Vec<[f64; 2]>,
 }
@@ -95,7 +98,10 @@ impl Viscous {
     ) -> Self {
         let max_eigenvalue = match operator {
             ViscousOperator::Laplacian => lattice.laplacian_max_eigenvalue,
-            ViscousOperator::FullStress => lattice.full_stress_max_eigenvalue(),
+            // The fourth-moment correction normalises each neighbourhood to a full one, so
+            // the lattice's eigenvalue holds to within the correction's spread; 1.5 is the
+            // margin for disordered arrangements.
+            ViscousOperator::FullStress => 1.5 * lattice.full_stress_max_eigenvalue(),
         };
         Self {
             treatment,
@@ -106,6 +112,7 @@ impl Viscous {
             max_iterations,
             uniform_viscosity,
             system: System::default(),
+            moment: Vec::new(),
             next: Vec::new(),
         }
     }
@@ -153,27 +160,40 @@ impl Viscous {
                 // far below the solver tolerance the solve would return ũ unchanged (zero
                 // iterations): skip building the system at all.
                 let eta_max = reduce::max_by(material, |i| viscosity[i]).map_or(0.0, |(_, v)| v);
-                let bound = dt / density * lap * eta_max * 1.5 * ctx.lattice.n0;
+                let mut bound = dt / density * lap * eta_max * 1.5 * ctx.lattice.n0;
+                if self.operator == ViscousOperator::FullStress {
+                    bound *= self.max_eigenvalue / ctx.lattice.laplacian_max_eigenvalue;
+                }
                 if bound < 0.01 * self.tolerance {
                     self.system.forget_warm_start();
                     return ViscousReport { iterations: 0, relative_residual: bound, substeps: 0, converged: true };
                 }
                 let (mean, tol, max_it) = (self.mean, self.tolerance, self.max_iterations);
-                let solve = match self.operator {
-                    ViscousOperator::Laplacian => System::solve,
-                    ViscousOperator::FullStress => System::solve_full_stress,
-                };
-                solve(
-                    &mut self.system,
-                    ctx,
-                    position,
-                    viscosity,
-                    material,
-                    dt / density * lap,
-                    (mean, tol, max_it),
-                    solid_velocity,
-                    velocity,
-                )
+                let scale = dt / density * lap;
+                match self.operator {
+                    ViscousOperator::Laplacian => self.system.solve(
+                        ctx,
+                        position,
+                        viscosity,
+                        material,
+                        scale,
+                        (mean, tol, max_it),
+                        solid_velocity,
+                        velocity,
+                    ),
+                    ViscousOperator::FullStress => {
+                        stress_moment::corrections(ctx, position, material, &mut self.moment);
+                        self.system.solve_full_stress(
+                            ctx,
+                            (position, viscosity, &self.moment),
+                            material,
+                            scale,
+                            (mean, tol, max_it),
+                            solid_velocity,
+                            velocity,
+                        )
+                    }
+                }
             }
             // The pipeline applies `explicit_corrector` in the pressure corrector's pass.
             ViscousSolver::ExplicitCorrector => ViscousReport { converged: true, ..Default::default() },
@@ -183,6 +203,9 @@ impl Viscous {
                 let substeps =
                     if self.treatment == ViscousSolver::Substep { (dt / limit).ceil().max(1.0) as u32 } else { 1 };
                 let sub_dt = dt / substeps as f64;
+                if self.operator == ViscousOperator::FullStress {
+                    stress_moment::corrections(ctx, position, material, &mut self.moment);
+                }
                 for _ in 0..substeps {
                     let once = match (self.operator, self.uniform_viscosity) {
                         (ViscousOperator::Laplacian, true) => Self::explicit_once::<true, false>,
@@ -212,6 +235,7 @@ impl Viscous {
         velocity: &mut [[f64; 2]],
     ) {
         let (re, nl, mean) = (ctx.support_radius(), ctx.neighbours, self.mean);
+        let moment = &self.moment;
         let src = &velocity[..material];
         self.next.resize(material, [0.0; 2]);
         self.next.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
@@ -233,12 +257,11 @@ impl Viscous {
                     };
                     let du = [uj[0] - ui[0], uj[1] - ui[1]];
                     // Solid neighbours keep the Laplacian's pair term (see `viscous_full_stress`).
-                    if FULL_STRESS && p.j < material {
-                        // p.r2 > 0: two particles never share a position (the guards stop a
-                        // run before); an entry beyond re has w = 0 and adds an exact zero.
-                        let a = a * FULL_STRESS_FACTOR * (du[0] * p.d[0] + du[1] * p.d[1]) / p.r2;
-                        s[0] += a * p.d[0];
-                        s[1] += a * p.d[1];
+                    if FULL_STRESS && p.j < material && p.w > 0.0 {
+                        let t = stress_moment::pair_tensor(&moment[i], &moment[p.j], p.d, p.r2);
+                        let a = a * FULL_STRESS_FACTOR;
+                        s[0] += a * (t[0] * du[0] + t[1] * du[1]);
+                        s[1] += a * (t[1] * du[0] + t[2] * du[1]);
                     } else {
                         s[0] += a * du[0];
                         s[1] += a * du[1];

@@ -1,6 +1,7 @@
 //! The implicit `full_stress` viscous system (I − Δt/ρ F) u* = ũ, F the pair operator
-//! (d + 2) Σ_j η_ij w_ij ((u_j − u_i)·e_ij) e_ij, which couples the two components: its
-//! coefficients are 2×2 blocks K_ij = (d + 2) a_ij e_ij e_ijᵀ, symmetric positive
+//! (d + 2) Σ_j η_ij w_ij E_ij (u_j − u_i), E_ij the pair tensor e_ij e_ijᵀ corrected for
+//! the neighbourhoods' fourth moments (`stress_moment`), which couples the two components:
+//! its coefficients are 2×2 blocks K_ij = (d + 2) a_ij E_ij, symmetric positive
 //! semi-definite, so A = I + Σ K is symmetric positive definite and block-Jacobi
 //! preconditioned CG applies as for the Laplacian (`viscous_cg`), in the same increment
 //! form, warm start and fixed-order reductions. Solid neighbours keep the Laplacian's
@@ -11,6 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::StageContext;
+use super::stress_moment::{Correction, pair_tensor};
 use super::viscous::{FULL_STRESS_FACTOR, ViscousReport, pair_viscosity};
 use super::viscous_cg::{System, dot, ordered_sum};
 use crate::kernel::weight;
@@ -40,8 +42,7 @@ impl System {
     pub fn solve_full_stress(
         &mut self,
         ctx: &StageContext,
-        position: &[[f64; 2]],
-        viscosity: &[f64],
+        (position, viscosity, moment): (&[[f64; 2]], &[f64], &[Correction]),
         material: usize,
         scale: f64,
         settings: (ViscosityMean, f64, u32),
@@ -63,7 +64,7 @@ impl System {
         }
         let u = &velocity[..material];
         let [bb, mut rr, mut rz] =
-            self.build_blocks(ctx, position, viscosity, material, scale, mean, solid_velocity, u);
+            self.build_blocks(ctx, (position, viscosity, moment), material, scale, mean, solid_velocity, u);
         let scale_b = if bb > 0.0 { bb.sqrt() } else { 1.0 };
         let mut report = ViscousReport::default();
         let mut residual = rr.sqrt() / scale_b;
@@ -107,8 +108,7 @@ impl System {
     fn build_blocks(
         &mut self,
         ctx: &StageContext,
-        position: &[[f64; 2]],
-        viscosity: &[f64],
+        (position, viscosity, moment): (&[[f64; 2]], &[f64], &[Correction]),
         material: usize,
         scale: f64,
         mean: ViscosityMean,
@@ -149,10 +149,13 @@ impl System {
                         // velocity mirrors the particle's own, and projected on a pair direction
                         // that is not normal to the wall, the implicit solve can turn and grow
                         // it (by up to √2 a step; a lone grain on the floor was thrown).
-                        let kij = if j < material {
+                        let kij = if j < material && w > 0.0 {
                             let eta = pair_viscosity(mean, eta_i, viscosity[j]);
-                            let a = if w > 0.0 { scale * eta * w * FULL_STRESS_FACTOR / r2 } else { 0.0 };
-                            [(a * d[0] * d[0]) as f32, (a * d[0] * d[1]) as f32, (a * d[1] * d[1]) as f32]
+                            let a = scale * eta * w * FULL_STRESS_FACTOR;
+                            let t = pair_tensor(&moment[i], &moment[j], d, r2);
+                            [(a * t[0]) as f32, (a * t[1]) as f32, (a * t[2]) as f32]
+                        } else if j < material {
+                            [0.0; 3]
                         } else {
                             let a = (scale * eta_i * w) as f32;
                             [a, 0.0, a]
@@ -320,10 +323,10 @@ mod tests {
     /// Reference: calculus. For u = (ε x, −ε y) (∇·u = 0) and η linear, the divergence of
     /// the whole stress η (∇u + ∇uᵀ) is 2 ε (∂η/∂x, −∂η/∂y); ∇·(η ∇u), which the Laplacian
     /// models, is half of it: the Laplacian carries half the normal stress of an
-    /// extension. The Laplacian's kernel sum is exact here (the square lattice's second
-    /// moments are isotropic, so to rounding); the full form's rests on the fourth moments,
-    /// Σ w r² e_x⁴ / Σ w r² = 0.380 on this lattice at re = 4 l against the isotropic 3/8,
-    /// which puts it 4.0 % high: the tolerance is 5 %.
+    /// extension. Both kernel sums are exact here, to rounding (1e-9): the Laplacian's
+    /// because the square lattice's second moments are isotropic, the full form's because
+    /// its fourth-moment correction makes its fourth moments so (`stress_moment`; without
+    /// it the lattice's Σ w r² e_x⁴ / Σ w r² = 0.380, against 3/8, put it 4.0 % high).
     #[test]
     fn full_stress_operator_carries_the_whole_normal_stress_of_an_extension() {
         let position = lattice_block(0.0);
@@ -333,7 +336,8 @@ mod tests {
         let laplacian = divergence(&position, ViscousOperator::Laplacian, centre);
         for a in 0..2 {
             let error = full[a] / whole[a] - 1.0;
-            assert!(error.abs() < 0.05, "full stress, component {a}: {:.4} against {:.4}", full[a], whole[a]);
+            println!("full stress, component {a}: error {error:.2e}");
+            assert!(error.abs() < 1e-9, "full stress, component {a}: {:.4} against {:.4}", full[a], whole[a]);
             let half = 0.5 * whole[a];
             assert!((laplacian[a] - half).abs() < 1e-9 * half.abs(), "Laplacian, component {a}: {}", laplacian[a]);
         }
@@ -341,8 +345,8 @@ mod tests {
 
     /// The implicit block system solves (I − Δt/ρ F) u* = ũ: on a disordered arrangement
     /// its increment differs from the explicit update's by O(Δt²), so the relative
-    /// difference falls tenfold with Δt (measured 1.49 % at Δt η0/(ρ l²) = 0.01, the edges'
-    /// one-sided rows the largest, and 0.16 % at a tenth of it; bounds 2 % and a fifth of
+    /// difference falls tenfold with Δt (measured 3.11 % at Δt η0/(ρ l²) = 0.01, the edges'
+    /// one-sided rows the largest, and 0.33 % at a tenth of it; bounds 5 % and a fifth of
     /// the first), and every solve converges; a step ten thousand times longer still
     /// converges and leaves u* with no more kinetic energy than ũ (the operator dissipates).
     #[test]
@@ -366,7 +370,7 @@ mod tests {
         let dt = 0.01 * DENSITY * L * L / ETA0;
         let (coarse, fine) = (difference(dt), difference(0.1 * dt));
         println!("implicit against explicit: {:.3} % at dt, {:.3} % at dt/10", 100.0 * coarse, 100.0 * fine);
-        assert!(coarse < 0.02 && fine < 0.2 * coarse, "{coarse:.3e} at dt, {fine:.3e} at dt/10");
+        assert!(coarse < 0.05 && fine < 0.2 * coarse, "{coarse:.3e} at dt, {fine:.3e} at dt/10");
         let (stiff, report) = update(&position, ViscousSolver::Implicit, ViscousOperator::FullStress, 1e4 * dt);
         assert!(report.converged, "{report:?}");
         let energy = |u: &[[f64; 2]]| u.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>();

@@ -106,8 +106,9 @@ pub enum ViscousOperator {
     /// Σ_j η_ij (u_j − u_i) w_ij: ∇·(η ∇u), exact for the stress of a uniform η (Eq. 9).
     #[default]
     Laplacian,
-    /// Σ_j η_ij (d + 2) ((u_j − u_i)·e_ij) e_ij w_ij: ∇·(η (∇u + ∇uᵀ)) + ∇(η ∇·u), the
-    /// whole stress for a variable η, with a bulk viscosity 2η in 2D.
+    /// Σ_j η_ij (d + 2) E_ij (u_j − u_i) w_ij, E_ij = e_ij e_ijᵀ corrected for the
+    /// neighbourhoods' fourth moments: ∇·(η (∇u + ∇uᵀ)) + ∇(η ∇·u), the whole stress for
+    /// a variable η, with a bulk viscosity 2η in 2D.
     FullStress,
 }
 

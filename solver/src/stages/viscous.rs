@@ -1,7 +1,8 @@
 //! The viscous term ∇·τ / ρ of the predictor (Eq. 3) as the Laplacian model (Eq. 9) with
 //! a pair viscosity η_ij (arithmetic or harmonic mean of the two particles):
 //! (∇·τ)_i = 2D/(λ n0) Σ_j η_ij (u_j − u_i) w_ij, or as the `full_stress` operator, which
-//! takes (d + 2) ((u_j − u_i)·e_ij) e_ij in place of u_j − u_i; solid particles at their
+//! takes (d + 2) E_ij (u_j − u_i) in place of u_j − u_i, E_ij = e_ij e_ijᵀ corrected for
+//! the fourth moments (`stress_moment`; solid pairs keep u_j − u_i); solid particles at their
 //! mirrored no-slip velocity (see `wall_velocity`), taken from the start of the step so
 //! that the implicit system stays symmetric positive definite.
 //!
@@ -222,7 +223,7 @@ impl Viscous {
 
     /// One forward-Euler update u_i += Σ_j scale η_ij w_ij (u_j − u_i) in a single pass;
     /// `UNIFORM`: every η_ij is η_i (the same bits without reading the neighbours' η);
-    /// `FULL_STRESS`: (d + 2) ((u_j − u_i)·e_ij) e_ij in place of u_j − u_i.
+    /// `FULL_STRESS`: (d + 2) E_ij (u_j − u_i) in place of u_j − u_i for material pairs.
     #[allow(clippy::too_many_arguments)]
     fn explicit_once<const UNIFORM: bool, const FULL_STRESS: bool>(
         &mut self,

@@ -241,3 +241,26 @@ fn friction_law_errors_name_their_key() {
     )
     .expect("α = 1.5 is well posed for the glass beads");
 }
+
+/// The viscous operator: an unknown name, `full_stress` with the `explicit_corrector`
+/// (which sums the Laplacian in the corrector's pass) or without a viscous term name the
+/// key and why; `full_stress` with the other three solvers is valid.
+#[test]
+fn viscous_operator_errors_name_their_key() {
+    let e = errors_with(&["numerics.viscous_operator=\"tensor\""]);
+    assert_names(&e, "numerics.viscous_operator", "");
+    let full = "numerics.viscous_operator=\"full_stress\"";
+    let e = errors_with(&[full, "numerics.viscous_solver=\"explicit_corrector\""]);
+    assert_names(&e, "numerics.viscous_operator", "explicit_corrector");
+    let e = errors_with(&[full, "physics.rheology=\"none\""]);
+    assert_names(&e, "numerics.viscous_operator", "physics.rheology");
+    for solver in ["implicit", "substep", "explicit"] {
+        load_scene_str(
+            &base(),
+            SceneFormat::Toml,
+            "column_collapse.toml",
+            &[full.into(), format!("numerics.viscous_solver=\"{solver}\"")],
+        )
+        .unwrap_or_else(|e| panic!("full_stress with {solver} is valid: {e}"));
+    }
+}

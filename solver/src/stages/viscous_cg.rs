@@ -44,6 +44,47 @@ pub(super) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
 
+/// z_i = D_i⁻¹ r_i: the scalar diagonal `diag` or, with `BLOCK`, the inverse 2×2 block
+/// [xx, xy, yy] in `inverse`.
+#[inline(always)]
+fn precondition<const BLOCK: bool>(diag: &[f64], inverse: &[[f64; 3]], i: usize, r: [f64; 2]) -> [f64; 2] {
+    if BLOCK {
+        let m = inverse[i];
+        [m[0] * r[0] + m[1] * r[1], m[1] * r[0] + m[2] * r[1]]
+    } else {
+        [r[0] / diag[i], r[1] / diag[i]]
+    }
+}
+
+/// A built row's share of (|ũ + S|², |r|², r·z), S_i its solids' share.
+#[inline(always)]
+pub(super) fn row_sums(part: &mut [f64; 3], b: [f64; 2], r: [f64; 2], z: [f64; 2]) {
+    part[0] += dot(b, b);
+    part[1] += dot(r, r);
+    part[2] += dot(r, z);
+}
+
+/// q_i = `row`(i) for every row of `q`, in parallel by chunk; returns p·q, summed per
+/// chunk and then in chunk order.
+#[inline(always)]
+pub(super) fn matvec(q: &mut [[f64; 2]], p: &[[f64; 2]], row: impl Fn(usize) -> [f64; 2] + Sync) -> f64 {
+    let parts: Vec<[f64; 1]> = q
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut pq = 0.0;
+            for (k, out) in chunk.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let v = row(i);
+                *out = v;
+                pq += dot(p[i], v);
+            }
+            [pq]
+        })
+        .collect();
+    ordered_sum(&parts)[0]
+}
+
 /// Component-wise sum of chunk partials, in chunk order.
 pub(super) fn ordered_sum<const K: usize>(parts: &[[f64; K]]) -> [f64; K] {
     let mut s = [0.0; K];
@@ -92,6 +133,23 @@ impl System {
         self.increment.clear();
     }
 
+    /// Sizes the vectors every solve uses for `material` rows, keeping the warm start when
+    /// the particle set is the one it was computed for.
+    pub(super) fn prepare(&mut self, nl: &NeighbourList, material: usize) {
+        if self.increment.len() != material {
+            self.forget_warm_start();
+            self.increment.resize(material, [0.0; 2]);
+        }
+        // The warm start is the last step's δ as it is. Its linear extrapolation 2 δ₁ − δ₂
+        // halved the iterations but let the accepted residual drift in one direction step
+        // after step: the periodic incline at l = 2.9 mm left its steady state after 4.5 s
+        // (velocity error 0.09 → 0.23) at tolerance 1e-6, and still at 1e-8.
+        self.coef.resize(nl.start[material], 0.0);
+        for v in [&mut self.r, &mut self.p, &mut self.q] {
+            v.resize(material, [0.0; 2]);
+        }
+    }
+
     /// Solves for u* and writes it over `velocity[..material]` (ũ on entry); `settings` are
     /// the pair-viscosity mean, the relative tolerance and the iteration cap.
     pub fn solve(
@@ -107,31 +165,35 @@ impl System {
     ) -> ViscousReport {
         let (mean, tolerance, max_iterations) = settings;
         let nl = ctx.neighbours;
-        if self.increment.len() != material {
-            self.forget_warm_start();
-            self.increment.resize(material, [0.0; 2]);
-        }
-        // The warm start is the last step's δ as it is. Its linear extrapolation 2 δ₁ − δ₂
-        // halved the iterations but let the accepted residual drift in one direction step
-        // after step: the periodic incline at l = 2.9 mm left its steady state after 4.5 s
-        // (velocity error 0.09 → 0.23) at tolerance 1e-6, and still at 1e-8.
-        self.coef.resize(nl.start[material], 0.0);
+        self.prepare(nl, material);
         self.diag.resize(material, 0.0);
-        for v in [&mut self.r, &mut self.p, &mut self.q] {
-            v.resize(material, [0.0; 2]);
-        }
         let u = &velocity[..material];
-        let [bb, mut rr, mut rz] = self.build(ctx, position, viscosity, material, scale, mean, solid_velocity, u);
+        let sums = self.build(ctx, position, viscosity, material, scale, mean, solid_velocity, u);
+        self.iterate::<false>(nl, material, (tolerance, max_iterations), sums, velocity)
+    }
+
+    /// The CG iterations from the built system's (|b|², |r|², r·z) to the tolerance or the
+    /// iteration cap, then u* = ũ + δ written over `velocity[..material]`. `BLOCK`: the
+    /// preconditioner is the inverse 2×2 diagonal blocks of the `full_stress` system, not
+    /// the scalar diagonal of the Laplacian's.
+    pub(super) fn iterate<const BLOCK: bool>(
+        &mut self,
+        nl: &NeighbourList,
+        material: usize,
+        (tolerance, max_iterations): (f64, u32),
+        [bb, mut rr, mut rz]: [f64; 3],
+        velocity: &mut [[f64; 2]],
+    ) -> ViscousReport {
         let scale_b = if bb > 0.0 { bb.sqrt() } else { 1.0 };
         let mut report = ViscousReport::default();
         let mut residual = rr.sqrt() / scale_b;
         while residual > tolerance && report.iterations < max_iterations {
-            let pq = self.apply_p(nl, material);
+            let pq = if BLOCK { self.apply_blocks(nl, material) } else { self.apply_p(nl, material) };
             if pq.is_nan() || pq <= 0.0 {
                 break;
             }
             let alpha = rz / pq;
-            let [rr_new, rz_new] = self.update(alpha);
+            let [rr_new, rz_new] = self.update::<BLOCK>(alpha);
             rr = rr_new;
             report.iterations += 1;
             residual = rr.sqrt() / scale_b;
@@ -140,11 +202,12 @@ impl System {
             }
             let beta = rz_new / rz;
             rz = rz_new;
-            let (p, r, diag) = (&mut self.p, &self.r, &self.diag);
+            let (p, r, diag, inverse) = (&mut self.p, &self.r, &self.diag, &self.block_inverse);
             p.par_chunks_mut(CHUNK).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, chunk)| {
                 for (k, p) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    *p = [r[i][0] / diag[i] + beta * p[0], r[i][1] / diag[i] + beta * p[1]];
+                    let z = precondition::<BLOCK>(diag, inverse, i, r[i]);
+                    *p = [z[0] + beta * p[0], z[1] + beta * p[1]];
                 }
             });
         }
@@ -229,10 +292,7 @@ impl System {
                     let zi = [ri[0] / d, ri[1] / d];
                     r[k] = ri;
                     p[k] = zi;
-                    let b = [ui[0] + solid[0], ui[1] + solid[1]];
-                    part[0] += dot(b, b);
-                    part[1] += dot(ri, ri);
-                    part[2] += dot(ri, zi);
+                    row_sums(&mut part, [ui[0] + solid[0], ui[1] + solid[1]], ri, zi);
                 }
                 part
             })
@@ -243,46 +303,33 @@ impl System {
     /// q = A p over material rows, q_i = diag_i p_i − Σ_{j material} a_ij p_j; returns p·q.
     fn apply_p(&mut self, nl: &NeighbourList, material: usize) -> f64 {
         let (coef, diag, p) = (&self.coef, &self.diag, &self.p);
-        let parts: Vec<[f64; 1]> = self
-            .q
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(c, chunk)| {
-                let mut pq = 0.0;
-                for (k, out) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    // Solid entries hold a_ij = 0 (their share is in the right-hand side):
-                    // they are read as zeros against the last material p, without a branch.
-                    // Two partial sums per component halve the dependency chain.
-                    let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
-                    let (mut even, mut odd) = ([0.0; 2], [0.0; 2]);
-                    let (pairs, tail) = list.as_chunks::<2>();
-                    for (k, jj) in pairs.iter().enumerate() {
-                        let (a0, a1) = (coef[e0 + 2 * k] as f64, coef[e0 + 2 * k + 1] as f64);
-                        let (p0, p1) = (p[(jj[0] as usize).min(last)], p[(jj[1] as usize).min(last)]);
-                        even[0] += a0 * p0[0];
-                        even[1] += a0 * p0[1];
-                        odd[0] += a1 * p1[0];
-                        odd[1] += a1 * p1[1];
-                    }
-                    if let [j] = tail {
-                        let (a, pj) = (coef[e0 + list.len() - 1] as f64, p[(*j as usize).min(last)]);
-                        even[0] += a * pj[0];
-                        even[1] += a * pj[1];
-                    }
-                    let s = [diag[i] * p[i][0] - (even[0] + odd[0]), diag[i] * p[i][1] - (even[1] + odd[1])];
-                    *out = s;
-                    pq += dot(p[i], s);
-                }
-                [pq]
-            })
-            .collect();
-        ordered_sum(&parts)[0]
+        matvec(&mut self.q, p, |i| {
+            // Solid entries hold a_ij = 0 (their share is in the right-hand side): they are
+            // read as zeros against the last material p, without a branch. Two partial sums
+            // per component halve the dependency chain.
+            let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
+            let (mut even, mut odd) = ([0.0; 2], [0.0; 2]);
+            let (pairs, tail) = list.as_chunks::<2>();
+            for (k, jj) in pairs.iter().enumerate() {
+                let (a0, a1) = (coef[e0 + 2 * k] as f64, coef[e0 + 2 * k + 1] as f64);
+                let (p0, p1) = (p[(jj[0] as usize).min(last)], p[(jj[1] as usize).min(last)]);
+                even[0] += a0 * p0[0];
+                even[1] += a0 * p0[1];
+                odd[0] += a1 * p1[0];
+                odd[1] += a1 * p1[1];
+            }
+            if let [j] = tail {
+                let (a, pj) = (coef[e0 + list.len() - 1] as f64, p[(*j as usize).min(last)]);
+                even[0] += a * pj[0];
+                even[1] += a * pj[1];
+            }
+            [diag[i] * p[i][0] - (even[0] + odd[0]), diag[i] * p[i][1] - (even[1] + odd[1])]
+        })
     }
 
-    /// δ += α p, r −= α q; returns (|r|², r·z) with z = r / diag.
-    fn update(&mut self, alpha: f64) -> [f64; 2] {
-        let (p, q, diag) = (&self.p, &self.q, &self.diag);
+    /// δ += α p, r −= α q; returns (|r|², r·z) with z the preconditioned r.
+    fn update<const BLOCK: bool>(&mut self, alpha: f64) -> [f64; 2] {
+        let (p, q, diag, inverse) = (&self.p, &self.q, &self.diag, &self.block_inverse);
         let parts: Vec<[f64; 2]> = self
             .increment
             .par_chunks_mut(CHUNK)
@@ -297,7 +344,7 @@ impl System {
                     inc[k][1] += alpha * p[i][1];
                     r[k][0] -= alpha * q[i][0];
                     r[k][1] -= alpha * q[i][1];
-                    let z = [r[k][0] / diag[i], r[k][1] / diag[i]];
+                    let z = precondition::<BLOCK>(diag, inverse, i, r[k]);
                     part[0] += dot(r[k], r[k]);
                     part[1] += dot(r[k], z);
                 }

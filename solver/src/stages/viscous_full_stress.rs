@@ -14,9 +14,9 @@
 use super::StageContext;
 use super::stress_moment::{Correction, pair_tensor};
 use super::viscous::{FULL_STRESS_FACTOR, ViscousReport, pair_viscosity};
-use super::viscous_cg::{System, dot, ordered_sum};
+use super::viscous_cg::{System, matvec, ordered_sum, row_sums};
 use crate::kernel::weight;
-use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, NeighbourList};
+use crate::neighbours::{CHUNK, NeighbourList};
 use crate::scene::ViscosityMean;
 use rayon::prelude::*;
 
@@ -51,54 +51,13 @@ impl System {
     ) -> ViscousReport {
         let (mean, tolerance, max_iterations) = settings;
         let nl = ctx.neighbours;
-        if self.increment.len() != material {
-            self.forget_warm_start();
-            self.increment.resize(material, [0.0; 2]);
-        }
-        self.coef.resize(nl.start[material], 0.0);
+        self.prepare(nl, material);
         self.block.resize(nl.start[material], [0.0; 3]);
         self.block_diag.resize(material, [0.0; 3]);
         self.block_inverse.resize(material, [0.0; 3]);
-        for v in [&mut self.r, &mut self.p, &mut self.q] {
-            v.resize(material, [0.0; 2]);
-        }
         let u = &velocity[..material];
-        let [bb, mut rr, mut rz] =
-            self.build_blocks(ctx, (position, viscosity, moment), material, scale, mean, solid_velocity, u);
-        let scale_b = if bb > 0.0 { bb.sqrt() } else { 1.0 };
-        let mut report = ViscousReport::default();
-        let mut residual = rr.sqrt() / scale_b;
-        while residual > tolerance && report.iterations < max_iterations {
-            let pq = self.apply_blocks(nl, material);
-            if pq.is_nan() || pq <= 0.0 {
-                break;
-            }
-            let alpha = rz / pq;
-            let [rr_new, rz_new] = self.update_blocks(alpha);
-            rr = rr_new;
-            report.iterations += 1;
-            residual = rr.sqrt() / scale_b;
-            if residual <= tolerance {
-                break;
-            }
-            let beta = rz_new / rz;
-            rz = rz_new;
-            let (p, r, inv) = (&mut self.p, &self.r, &self.block_inverse);
-            p.par_chunks_mut(CHUNK).with_min_len(ELEMENTWISE_MIN_CHUNKS).enumerate().for_each(|(c, chunk)| {
-                for (k, p) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let z = times(inv[i], r[i]);
-                    *p = [z[0] + beta * p[0], z[1] + beta * p[1]];
-                }
-            });
-        }
-        report.relative_residual = residual;
-        report.converged = residual <= tolerance;
-        for (u, d) in velocity[..material].iter_mut().zip(&self.increment) {
-            u[0] += d[0];
-            u[1] += d[1];
-        }
-        report
+        let sums = self.build_blocks(ctx, (position, viscosity, moment), material, scale, mean, solid_velocity, u);
+        self.iterate::<true>(nl, material, (tolerance, max_iterations), sums, velocity)
     }
 
     /// One pass over the material rows: the blocks K_ij, the inverse of each diagonal
@@ -184,10 +143,7 @@ impl System {
                     let zi = times(inv[k], ri);
                     r[k] = ri;
                     p[k] = zi;
-                    let b = [ui[0] + solid[0], ui[1] + solid[1]];
-                    part[0] += dot(b, b);
-                    part[1] += dot(ri, ri);
-                    part[2] += dot(ri, zi);
+                    row_sums(&mut part, [ui[0] + solid[0], ui[1] + solid[1]], ri, zi);
                 }
                 part
             })
@@ -196,62 +152,21 @@ impl System {
     }
 
     /// q = A p over material rows, q_i = D_i p_i − Σ_{j material} K_ij p_j; returns p·q.
-    fn apply_blocks(&mut self, nl: &NeighbourList, material: usize) -> f64 {
+    pub(super) fn apply_blocks(&mut self, nl: &NeighbourList, material: usize) -> f64 {
         let (block, diag, p) = (&self.block, &self.block_diag, &self.p);
-        let parts: Vec<[f64; 1]> = self
-            .q
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(c, chunk)| {
-                let mut pq = 0.0;
-                for (k, out) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    // Solid entries hold zero blocks (their share is in the right-hand side):
-                    // they are read against the last material p, without a branch.
-                    let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
-                    let mut s = [0.0; 2];
-                    for (n, &j) in list.iter().enumerate() {
-                        let b = block[e0 + n];
-                        let pj = p[(j as usize).min(last)];
-                        let t = times([b[0] as f64, b[1] as f64, b[2] as f64], pj);
-                        s = [s[0] + t[0], s[1] + t[1]];
-                    }
-                    let d = times(diag[i], p[i]);
-                    let v = [d[0] - s[0], d[1] - s[1]];
-                    *out = v;
-                    pq += dot(p[i], v);
-                }
-                [pq]
-            })
-            .collect();
-        ordered_sum(&parts)[0]
-    }
-
-    /// δ += α p, r −= α q; returns (|r|², r·z) with z = D⁻¹ r.
-    fn update_blocks(&mut self, alpha: f64) -> [f64; 2] {
-        let (p, q, inv) = (&self.p, &self.q, &self.block_inverse);
-        let parts: Vec<[f64; 2]> = self
-            .increment
-            .par_chunks_mut(CHUNK)
-            .zip(self.r.par_chunks_mut(CHUNK))
-            .with_min_len(ELEMENTWISE_MIN_CHUNKS)
-            .enumerate()
-            .map(|(c, (inc, r))| {
-                let mut part = [0.0; 2];
-                for k in 0..inc.len() {
-                    let i = c * CHUNK + k;
-                    inc[k][0] += alpha * p[i][0];
-                    inc[k][1] += alpha * p[i][1];
-                    r[k][0] -= alpha * q[i][0];
-                    r[k][1] -= alpha * q[i][1];
-                    let z = times(inv[i], r[k]);
-                    part[0] += dot(r[k], r[k]);
-                    part[1] += dot(r[k], z);
-                }
-                part
-            })
-            .collect();
-        ordered_sum(&parts)
+        matvec(&mut self.q, p, |i| {
+            // Solid entries hold zero blocks (their share is in the right-hand side): they
+            // are read against the last material p, without a branch.
+            let (e0, list, last) = (nl.start[i], nl.neighbours(i), material - 1);
+            let mut s = [0.0; 2];
+            for (n, &j) in list.iter().enumerate() {
+                let b = block[e0 + n];
+                let t = times([b[0] as f64, b[1] as f64, b[2] as f64], p[(j as usize).min(last)]);
+                s = [s[0] + t[0], s[1] + t[1]];
+            }
+            let d = times(diag[i], p[i]);
+            [d[0] - s[0], d[1] - s[1]]
+        })
     }
 }
 

@@ -4,8 +4,8 @@
 //! cached by the caller.
 
 use crate::pipeline::Simulation;
-use crate::scene::{Scene, ViscousOperator, ViscousSolver};
-use crate::stages::viscous::explicit_limit;
+use crate::scene::{Scene, ViscousSolver};
+use crate::stages::viscous::{explicit_limit, max_eigenvalue};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -49,10 +49,7 @@ pub fn estimate(scene: &Scene, throughput: Option<f64>) -> Estimate {
                     .or(scene.newtonian.as_ref().map(|n| n.viscosity_pa_s))
                     .unwrap_or(0.0);
                 explicit_limit(
-                    match scene.numerics.viscous_operator {
-                        ViscousOperator::Laplacian => sim.lattice.laplacian_max_eigenvalue,
-                        ViscousOperator::FullStress => 1.5 * sim.lattice.full_stress_max_eigenvalue(),
-                    },
+                    max_eigenvalue(&sim.lattice, scene.numerics.viscous_operator),
                     eta / scene.material.density_kg_m3,
                 )
             } else {

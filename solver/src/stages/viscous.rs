@@ -79,6 +79,17 @@ pub(super) fn pair_viscosity(mean: ViscosityMean, a: f64, b: f64) -> f64 {
     }
 }
 
+/// Largest eigenvalue of `operator` (without η/ρ) that the explicit limit assumes, 1/m².
+pub fn max_eigenvalue(lattice: &LatticeConstants, operator: ViscousOperator) -> f64 {
+    match operator {
+        ViscousOperator::Laplacian => lattice.laplacian_max_eigenvalue,
+        // The fourth-moment correction normalises each neighbourhood to a full one, so the
+        // lattice's eigenvalue holds to within the correction's spread; 1.5 is the margin
+        // for disordered arrangements.
+        ViscousOperator::FullStress => 1.5 * lattice.full_stress_max_eigenvalue(),
+    }
+}
+
 /// Largest stable explicit step for kinematic viscosity ν (m²/s).
 pub fn explicit_limit(laplacian_max_eigenvalue: f64, kinematic_viscosity: f64) -> f64 {
     if kinematic_viscosity > 0.0 {
@@ -97,13 +108,7 @@ impl Viscous {
         max_iterations: u32,
         uniform_viscosity: bool,
     ) -> Self {
-        let max_eigenvalue = match operator {
-            ViscousOperator::Laplacian => lattice.laplacian_max_eigenvalue,
-            // The fourth-moment correction normalises each neighbourhood to a full one, so
-            // the lattice's eigenvalue holds to within the correction's spread; 1.5 is the
-            // margin for disordered arrangements.
-            ViscousOperator::FullStress => 1.5 * lattice.full_stress_max_eigenvalue(),
-        };
+        let max_eigenvalue = max_eigenvalue(lattice, operator);
         Self {
             treatment,
             operator,

@@ -17,8 +17,16 @@ const DENSITY_DEVIATION_BOUND: f64 = 0.05;
 
 /// Runs `cases/hard/{case}.toml` to `end_s` and checks it; returns the run.
 fn check(case: &str, end_s: &str, granular: bool) -> (Scene, Manifest, PathBuf) {
-    let scene = load(&format!("hard/{case}.toml"), &[&format!("time.end_s={end_s}"), "output.snapshot_interval_s=0"]);
-    let (m, dir) = run_scene(&scene, &format!("hard-{case}"), 2);
+    check_with(case, end_s, granular, &[], "")
+}
+
+/// As `check`, with `extra` overrides, the run's folder named with `label`.
+fn check_with(case: &str, end_s: &str, granular: bool, extra: &[&str], label: &str) -> (Scene, Manifest, PathBuf) {
+    let end = format!("time.end_s={end_s}");
+    let mut overrides = vec![end.as_str(), "output.snapshot_interval_s=0"];
+    overrides.extend_from_slice(extra);
+    let scene = load(&format!("hard/{case}.toml"), &overrides);
+    let (m, dir) = run_scene(&scene, &format!("hard-{case}{label}"), 2);
     assert_eq!(m.status, RunStatus::Succeeded, "{case}: {}", m.message);
     assert!(m.accuracy.max_speed_m_s.is_finite() && m.accuracy.final_kinetic_energy_j_per_m.is_finite(), "{case}");
     assert!(
@@ -72,6 +80,16 @@ fn column_onto_an_obstacle() {
 #[test]
 fn long_incline_first_second() {
     check("long_incline", "1.0", true);
+}
+
+/// The full-stress viscous operator (`numerics.viscous_operator`, docs/method.md §2) on
+/// the two collapses that move the most, to the same lengths and against the same bounds
+/// (docs/stability.md has them and the other granular scenes at full length).
+#[test]
+fn full_stress_operator_keeps_the_hard_collapses_stable() {
+    for case in ["tall_column", "obstacle"] {
+        check_with(case, "0.3", true, &["numerics.viscous_operator=\"full_stress\""], "-full-stress");
+    }
 }
 
 #[test]

@@ -48,12 +48,13 @@ pub(super) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// [xx, xy, yy] in `inverse`.
 #[inline(always)]
 fn precondition<const BLOCK: bool>(diag: &[f64], inverse: &[[f64; 3]], i: usize, r: [f64; 2]) -> [f64; 2] {
-    if BLOCK {
-        let m = inverse[i];
-        [m[0] * r[0] + m[1] * r[1], m[1] * r[0] + m[2] * r[1]]
-    } else {
-        [r[0] / diag[i], r[1] / diag[i]]
-    }
+    if BLOCK { times(inverse[i], r) } else { [r[0] / diag[i], r[1] / diag[i]] }
+}
+
+/// m v for a symmetric 2×2 matrix m = [xx, xy, yy].
+#[inline(always)]
+pub(super) fn times(m: [f64; 3], v: [f64; 2]) -> [f64; 2] {
+    [m[0] * v[0] + m[1] * v[1], m[1] * v[0] + m[2] * v[1]]
 }
 
 /// A built row's share of (|ũ + S|², |r|², r·z), S_i its solids' share.

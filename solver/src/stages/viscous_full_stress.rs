@@ -1,11 +1,11 @@
 //! The implicit `full_stress` viscous system (I − Δt/ρ F) u* = ũ, F the pair operator
 //! (d + 2) Σ_j η_ij w_ij E_ij (u_j − u_i), E_ij the pair tensor e_ij e_ijᵀ corrected for
 //! the neighbourhoods' fourth moments (`stress_moment`), which couples the two components:
-//! its coefficients are 2×2 blocks K_ij = (d + 2) a_ij E_ij, symmetric positive
-//! semi-definite, so A = I + Σ K is symmetric positive definite and block-Jacobi
-//! preconditioned CG applies as for the Laplacian (`viscous_cg`), in the same increment
-//! form, warm start and fixed-order reductions. Solid neighbours keep the Laplacian's
-//! pair term (a scalar block).
+//! its coefficients are 2×2 blocks K_ij = (d + 2) a_ij E_ij, symmetric (E_ij may be
+//! slightly indefinite, its negative part bounded; the assembled A = I + Σ K stays
+//! positive definite, docs/method.md §2), so block-Jacobi preconditioned CG applies as for
+//! the Laplacian (`viscous_cg`), in the same increment form, warm start and fixed-order
+//! reductions. Solid neighbours keep the Laplacian's pair term (a scalar block).
 
 // Rows of the compressed neighbour list are walked by entry index, which addresses the
 // list and its coefficients together.
@@ -14,7 +14,7 @@
 use super::StageContext;
 use super::stress_moment::{Correction, pair_tensor};
 use super::viscous::{FULL_STRESS_FACTOR, ViscousReport, pair_viscosity};
-use super::viscous_cg::{System, matvec, ordered_sum, row_sums};
+use super::viscous_cg::{System, matvec, ordered_sum, row_sums, times};
 use crate::kernel::weight;
 use crate::neighbours::{CHUNK, NeighbourList};
 use crate::scene::ViscosityMean;
@@ -22,11 +22,6 @@ use rayon::prelude::*;
 
 /// A symmetric 2×2 matrix [xx, xy, yy].
 type Sym = [f64; 3];
-
-#[inline(always)]
-fn times(m: Sym, v: [f64; 2]) -> [f64; 2] {
-    [m[0] * v[0] + m[1] * v[1], m[1] * v[0] + m[2] * v[1]]
-}
 
 /// Inverse of a symmetric positive definite 2×2 matrix.
 #[inline(always)]

@@ -344,6 +344,12 @@ async fn hostile_requests_on_a_server_with_users() {
 }
 
 /// Two 300-point sweeps validate off the async runtime: `/health` stays quick meanwhile.
+///
+/// Were validation on the runtime, the two sweeps would hold both of its worker threads
+/// and a `/health` poll would wait for a whole sweep's validation. So the slowest poll
+/// is held to a quarter of the sweeps' wall time: a bound relative to the work, which
+/// a loaded CI machine stretches alike, rather than a fixed number of milliseconds (one
+/// CI run, with other test binaries on both cores, saw 110 ms against 100).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sweeps_leave_the_server_responsive() {
     let data = TempDir::new();
@@ -358,6 +364,7 @@ async fn sweeps_leave_the_server_responsive() {
             tokio::spawn(async move { request.send().await.unwrap().status() })
         })
         .collect();
+    let sweeps_started = Instant::now();
     let mut slowest = Duration::ZERO;
     let mut polls = 0;
     while !sweeps.iter().all(|s| s.is_finished()) {
@@ -367,12 +374,16 @@ async fn sweeps_leave_the_server_responsive() {
         polls += 1;
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+    let sweeps_wall = sweeps_started.elapsed();
     for sweep in sweeps {
         assert_eq!(sweep.await.unwrap(), StatusCode::CREATED);
     }
-    eprintln!("two 300-point sweeps: {polls} /health polls, the slowest {slowest:?}");
+    eprintln!("two 300-point sweeps in {sweeps_wall:?}: {polls} /health polls, the slowest {slowest:?}");
     assert!(polls >= 2, "the sweeps took {polls} polls");
-    assert!(slowest < fast(), "/health took {slowest:?} while sweeps validated");
+    assert!(
+        slowest < sweeps_wall / 4,
+        "/health took {slowest:?} while sweeps validated for {sweeps_wall:?}: validation holds the runtime"
+    );
 }
 
 /// Validation past `--validation-timeout-ms` is refused (503) and queues nothing.

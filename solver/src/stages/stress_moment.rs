@@ -28,7 +28,9 @@ pub const IDENTITY: Correction = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
 /// m of a pair direction given by the vector `d` with |d|² = `r2`.
 #[inline(always)]
 fn mandel(d: [f64; 2], r2: f64) -> [f64; 3] {
-    [d[0] * d[0] / r2, d[1] * d[1] / r2, std::f64::consts::SQRT_2 * d[0] * d[1] / r2]
+    // One division for the three components (it is on every list entry, twice a step).
+    let inv = 1.0 / r2;
+    [d[0] * d[0] * inv, d[1] * d[1] * inv, std::f64::consts::SQRT_2 * d[0] * d[1] * inv]
 }
 
 /// Writes 𝒫_i of the first `material` particles, from all their neighbours at `position`.
@@ -58,7 +60,7 @@ pub fn corrections(ctx: &StageContext, position: &[[f64; 2]], material: usize, o
 /// smallest eigenvalue is under `MIN_EIGENVALUE`.
 fn correction(q: [f64; 6]) -> Correction {
     let m = [[q[0], q[1], q[2]], [q[1], q[3], q[4]], [q[2], q[4], q[5]]];
-    if smallest_eigenvalue(&m) < MIN_EIGENVALUE {
+    if !eigenvalues_exceed(&m, MIN_EIGENVALUE) {
         return IDENTITY;
     }
     let cof = |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
@@ -78,20 +80,14 @@ fn correction(q: [f64; 6]) -> Correction {
     p
 }
 
-/// Smallest eigenvalue of a symmetric 3×3 matrix (the trigonometric solution of the cubic).
-fn smallest_eigenvalue(m: &[[f64; 3]; 3]) -> f64 {
-    let off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
-    let mean = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
-    if off == 0.0 {
-        return m[0][0].min(m[1][1]).min(m[2][2]);
-    }
-    let spread = ((m[0][0] - mean).powi(2) + (m[1][1] - mean).powi(2) + (m[2][2] - mean).powi(2) + 2.0 * off) / 6.0;
-    let s = spread.sqrt();
-    let b = |r: usize, c: usize| (m[r][c] - if r == c { mean } else { 0.0 }) / s;
-    let det_b = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1)) - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
-        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
-    let phi = (0.5 * det_b).clamp(-1.0, 1.0).acos() / 3.0;
-    mean + 2.0 * s * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
+/// Whether every eigenvalue of the symmetric 3×3 `m` exceeds `floor`: m − floor I is
+/// positive definite, so its leading principal minors are all positive (Sylvester).
+fn eigenvalues_exceed(m: &[[f64; 3]; 3], floor: f64) -> bool {
+    let (a, d, f) = (m[0][0] - floor, m[1][1] - floor, m[2][2] - floor);
+    let (b, c, e) = (m[0][1], m[0][2], m[1][2]);
+    let minor2 = a * d - b * b;
+    let det = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+    a > 0.0 && minor2 > 0.0 && det > 0.0
 }
 
 /// Most negative eigenvalue a pair tensor keeps, as a fraction of its positive one. On the
@@ -112,7 +108,15 @@ pub fn pair_tensor(pi: &Correction, pj: &Correction, d: [f64; 2], r2: f64) -> [f
     }
     let t = [v[0], v[2] * std::f64::consts::FRAC_1_SQRT_2, v[1]];
     let mean = 0.5 * (t[0] + t[2]);
-    let radius = (0.25 * (t[0] - t[2]).powi(2) + t[1] * t[1]).sqrt();
+    let radius2 = 0.25 * (t[0] - t[2]) * (t[0] - t[2]) + t[1] * t[1];
+    // Within the bound, bottom ≥ −f top with top, bottom = mean ± radius, that is
+    // (1 + f) mean ≥ (1 − f) radius: tested on squares, without the root, for the pairs
+    // (nearly all) that keep their tensor.
+    let (above, below) = (1.0 + MAX_NEGATIVE_FRACTION, 1.0 - MAX_NEGATIVE_FRACTION);
+    if mean >= 0.0 && above * above * mean * mean >= below * below * radius2 {
+        return t;
+    }
+    let radius = radius2.sqrt();
     let (top, bottom) = (mean + radius, mean - radius);
     let floor = -MAX_NEGATIVE_FRACTION * top.max(0.0);
     if bottom >= floor {
@@ -141,6 +145,53 @@ pub fn pair_tensor(pi: &Correction, pj: &Correction, d: [f64; 2], r2: f64) -> [f
 mod tests {
     use super::*;
     use crate::kernel::LatticeConstants;
+
+    /// Reference for `eigenvalues_exceed`: the trigonometric solution of the cubic.
+    fn smallest_eigenvalue(m: &[[f64; 3]; 3]) -> f64 {
+        let off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+        let mean = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+        if off == 0.0 {
+            return m[0][0].min(m[1][1]).min(m[2][2]);
+        }
+        let spread = ((m[0][0] - mean).powi(2) + (m[1][1] - mean).powi(2) + (m[2][2] - mean).powi(2) + 2.0 * off) / 6.0;
+        let s = spread.sqrt();
+        let b = |r: usize, c: usize| (m[r][c] - if r == c { mean } else { 0.0 }) / s;
+        let det_b = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+            - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+            + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+        let phi = (0.5 * det_b).clamp(-1.0, 1.0).acos() / 3.0;
+        mean + 2.0 * s * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
+    }
+
+    /// Sylvester's test agrees with the smallest eigenvalue on random symmetric matrices
+    /// around the threshold (Q's of half-empty to full neighbourhoods, 2000 of them).
+    #[test]
+    fn sylvester_test_agrees_with_the_smallest_eigenvalue() {
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut above, mut below) = (0, 0);
+        for _ in 0..2000 {
+            let s = 0.3 + next();
+            let m = [
+                [3.0 * s + next() - 0.5, s * (next() - 0.5), 0.5 * (next() - 0.5)],
+                [0.0, 3.0 * s + next() - 0.5, 0.5 * (next() - 0.5)],
+                [0.0, 0.0, 2.0 * s + next() - 0.5],
+            ];
+            let m = [[m[0][0], m[0][1], m[0][2]], [m[0][1], m[1][1], m[1][2]], [m[0][2], m[1][2], m[2][2]]];
+            let lowest = smallest_eigenvalue(&m);
+            if (lowest - MIN_EIGENVALUE).abs() < 1e-9 {
+                continue;
+            }
+            assert_eq!(eigenvalues_exceed(&m, MIN_EIGENVALUE), lowest > MIN_EIGENVALUE, "{m:?}: {lowest}");
+            if lowest > MIN_EIGENVALUE { above += 1 } else { below += 1 }
+        }
+        assert!(above > 200 && below > 200, "{above} above, {below} below");
+    }
 
     /// On the square lattice 𝒫 turns the lattice's Q into Q_iso: the moments of the
     /// lattice at re = 4 l, Σ w r² e_x⁴ = 0.380 and Σ w r² e_x² e_y² = 0.120 of Σ w r²,

@@ -177,12 +177,9 @@ mod tests {
         let (mut above, mut below) = (0, 0);
         for _ in 0..2000 {
             let s = 0.3 + next();
-            let m = [
-                [3.0 * s + next() - 0.5, s * (next() - 0.5), 0.5 * (next() - 0.5)],
-                [0.0, 3.0 * s + next() - 0.5, 0.5 * (next() - 0.5)],
-                [0.0, 0.0, 2.0 * s + next() - 0.5],
-            ];
-            let m = [[m[0][0], m[0][1], m[0][2]], [m[0][1], m[1][1], m[1][2]], [m[0][2], m[1][2], m[2][2]]];
+            let (xx, yy, ss) = (3.0 * s + next() - 0.5, 3.0 * s + next() - 0.5, 2.0 * s + next() - 0.5);
+            let (xy, xs, ys) = (s * (next() - 0.5), 0.5 * (next() - 0.5), 0.5 * (next() - 0.5));
+            let m = [[xx, xy, xs], [xy, yy, ys], [xs, ys, ss]];
             let lowest = smallest_eigenvalue(&m);
             if (lowest - MIN_EIGENVALUE).abs() < 1e-9 {
                 continue;

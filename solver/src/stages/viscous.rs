@@ -18,7 +18,7 @@
 
 use super::StageContext;
 use super::stress_moment::{self, Correction};
-use super::viscous_cg::System;
+use super::viscous_cg::{System, times};
 use crate::kernel::LatticeConstants;
 use crate::neighbours::CHUNK;
 use crate::pairs::for_each_pair;
@@ -265,9 +265,9 @@ impl Viscous {
                     // Solid neighbours keep the Laplacian's pair term (see `viscous_full_stress`).
                     if FULL_STRESS && p.j < material && p.w > 0.0 {
                         let t = stress_moment::pair_tensor(&moment[i], &moment[p.j], p.d, p.r2);
-                        let a = a * FULL_STRESS_FACTOR;
-                        s[0] += a * (t[0] * du[0] + t[1] * du[1]);
-                        s[1] += a * (t[1] * du[0] + t[2] * du[1]);
+                        let (a, t) = (a * FULL_STRESS_FACTOR, times(t, du));
+                        s[0] += a * t[0];
+                        s[1] += a * t[1];
                     } else {
                         s[0] += a * du[0];
                         s[1] += a * du[1];

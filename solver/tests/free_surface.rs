@@ -101,6 +101,71 @@ fn papers_scheme_leaves_the_surface_layers_without_pressure() {
     assert!(material > 0.5, "the paper's scheme was expected to zero the surface pressure, worst error {material:.3}");
 }
 
+/// The surface fill (`numerics.surface_fill`) completes the kernel sum above the outer
+/// surface layer with columns of virtual particles at the rest spacing: on the lattice
+/// layer at t = 0 every particle's sum is then n0 (the rows the fill touches are the top
+/// four), where the plain sum's top row has 0.63 n0 and its second 0.91 n0. Tolerance
+/// 1e-3: the first step's predicted positions move the particles by g Δt² ≈ 1e-5 l.
+#[test]
+fn surface_fill_completes_the_kernel_sum_of_a_lattice_layer() {
+    let fill = ["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric\""];
+    let mut sim = layer_at_rest(0.0029, &fill);
+    sim.step(None).expect("one step of a layer at rest");
+    let (n0, m) = (sim.lattice.n0, sim.state.material_count);
+    let worst = (0..m).map(|i| (sim.state.number_density[i] / n0 - 1.0).abs()).fold(0.0, f64::max);
+    println!("surface fill: worst |n/n0 - 1| after one step {worst:.2e}");
+    assert!(worst < 1e-3, "the completed sum is off n0 by {worst:.2e}");
+    let mut plain = layer_at_rest(0.0029, &["numerics.pressure_gradient=\"symmetric\""]);
+    plain.step(None).expect("one step of a layer at rest");
+    let lowest = (0..m).map(|i| plain.state.number_density[i] / n0).fold(f64::MAX, f64::min);
+    assert!(lowest < 0.7, "the plain sum's top row was expected near 0.63 n0, got {lowest:.3}");
+}
+
+/// The kernel sum completed by the surface fill, with the symmetric gradient (whose
+/// one-sided sum at the top row acts as the surface's p = 0) and the tangential wall, on
+/// the layer at rest (H/l = 10 and 20, no noise control; the reference and the issue's
+/// bounds as above). Below the top layer every particle is within 2 % of hydrostatic and
+/// the bed within 1 %, with no layer lost; the top layer itself, whose hydrostatic
+/// pressure is half a layer's weight ρ g l / 2, carries 0.31–0.33 of it too much (the
+/// one-sided symmetric sum sets it, not the fill), so it is held to a quarter of a layer's
+/// weight: the 2 % there is not met by this scheme (docs/accuracy.md).
+/// Measured: H/l = 10: below the top 1.4 %, bed 0.05 %, top +0.17 ρ g l; H/l = 20: 1.9 %,
+/// 0.36 %, +0.16 ρ g l.
+#[test]
+fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
+    for l in [0.0029, 0.00145] {
+        let fill = [
+            "numerics.surface_fill=true",
+            "numerics.pressure_gradient=\"symmetric\"",
+            "numerics.wall_no_slip=\"tangential\"",
+            "physics.noise_control=\"none\"",
+        ];
+        let mut sim = layer_at_rest(l, &fill);
+        let m = sim.state.material_count;
+        let top = |s: &Simulation| (0..m).map(|i| s.state.position[i][1]).fold(f64::MIN, f64::max);
+        let (surface, top_before) = (top(&sim) + 0.5 * l, top(&sim));
+        while sim.state.time_s < 0.5 - 1e-9 {
+            sim.step(None).expect("layer at rest with the surface fill");
+        }
+        let st = &sim.state;
+        let expected = |i: usize| RHO * G * (surface - st.position[i][1]);
+        let top_layer = |i: usize| st.position[i][1] > surface - l;
+        let below = (0..m).filter(|&i| !top_layer(i)).map(|i| (st.pressure[i] - expected(i)).abs() / expected(i));
+        let below = below.fold(0.0, f64::max);
+        let layer_weight = RHO * G * l;
+        let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
+        let top_excess = top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a });
+        let walls = (m..st.len()).filter(|&i| st.kind[i] == ParticleKind::Wall && st.position[i][1] > -l);
+        let bed = walls.map(|i| (st.pressure[i] - expected(i)).abs() / expected(i)).fold(0.0, f64::max);
+        let rise = (top(&sim) - top_before) / l;
+        println!("l = {l}: below the top {below:.4}, top layer {top_excess:+.3} ρgl, bed {bed:.4}, rise {rise:.3} l");
+        assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.2} %", below * 100.0);
+        assert!(top_excess.abs() < 0.25, "l = {l}: top layer off by {top_excess:.3} of a layer's weight");
+        assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
+        assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+    }
+}
+
 /// The shipped water dam-break (`cases/water_dam_break.toml`: a 0.25 m × 0.5 m column,
 /// l = 5 mm) runs to its end (0.6 s), its splash stays in the tank, and its front follows
 /// the experiment of Koshizuka & Oka (1996) in `cases/bench/data/water_dam_break_front.csv`

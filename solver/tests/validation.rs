@@ -264,3 +264,21 @@ fn viscous_operator_errors_name_their_key() {
         .unwrap_or_else(|e| panic!("full_stress with {solver} is valid: {e}"));
     }
 }
+
+#[test]
+fn surface_fill_errors_name_their_key() {
+    let e = errors_with(&["numerics.surface_fill=1"]);
+    assert_names(&e, "numerics.surface_fill", "");
+    let e = errors_with(&["numerics.surface_fill=true", "numerics.number_density=\"continuity\""]);
+    assert_names(&e, "numerics.surface_fill", "summation");
+    let overrides = ["numerics.surface_fill=true".to_string(), "numerics.pressure_gradient=\"symmetric\"".to_string()];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("the surface fill with the kernel sum is valid: {e}"));
+}
+
+#[test]
+fn symmetric_corrected_is_a_pressure_gradient_form() {
+    let overrides = ["numerics.pressure_gradient=\"symmetric_corrected\"".to_string()];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("symmetric_corrected is valid: {e}"));
+}

@@ -36,6 +36,7 @@ use crate::reduce;
 use crate::scene::{NoiseControl, NumberDensityForm, RheologyKind, Scene};
 use crate::stages::continuity_density::hydrostatic_number_density;
 use crate::stages::mu_i::FrictionCurve;
+use crate::stages::surface_fill;
 use crate::stages::viscous::{Viscous, ViscousReport};
 use crate::state::State;
 pub use crate::statistics::{RunStatistics, StageTime};
@@ -107,6 +108,8 @@ pub struct Simulation {
     kernel_sum: Vec<f64>,
     /// Surface point of each material particle (`stages/surface_points.rs`).
     surface_points: Vec<[f64; 2]>,
+    /// Virtual column above each particle of the outer surface layer (`stages/surface_fill.rs`).
+    fill_columns: Vec<surface_fill::Column>,
     /// Each material particle's last ∇p of the `consistent` gradient, Pa/m.
     pressure_gradient_memory: Vec<[f64; 2]>,
     /// Kernel sum, ∇C (and ∇n with the continuity density) of the particle-shifting stage.
@@ -254,6 +257,7 @@ impl Simulation {
             kernel_sum: Vec::new(),
             pressure_gradient_memory,
             surface_points: Vec::new(),
+            fill_columns: Vec::new(),
             shift_concentration: Vec::new(),
             shift: Vec::new(),
             last_compression: (0.0, 0.0),
@@ -284,6 +288,7 @@ impl Simulation {
 
         // Pressure at r*.
         self.run(Stage::NumberDensity, |s| s.number_density(dt));
+        self.run(Stage::SurfaceFill, Self::fill_surface);
         self.run(Stage::EquationOfState, Self::equation_of_state);
         self.run(Stage::FreeSurface, Self::free_surface);
         self.run(Stage::SurfacePoints, Self::place_surface_points);

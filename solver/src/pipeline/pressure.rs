@@ -6,7 +6,8 @@ use crate::scene::{NumberDensityForm, PressureGradient};
 use crate::stages::continuity_density::{Continuity, advance_number_density, hydrostatic_number_density};
 use crate::stages::wall_motion::effective_gravity;
 use crate::stages::{
-    copy_to_ghosts, copy_to_ghosts_accelerated, copy_to_ghosts_hydrostatic, number_density, pressure, surface_points,
+    copy_to_ghosts, copy_to_ghosts_accelerated, copy_to_ghosts_hydrostatic, number_density, pressure, surface_fill,
+    surface_points,
 };
 
 impl Simulation {
@@ -42,6 +43,25 @@ impl Simulation {
                 );
             }
         }
+    }
+
+    /// The kernel sum n* completed by virtual columns above the outer surface layer; the
+    /// plain sum is kept for the surface points.
+    pub(super) fn fill_surface(&mut self) {
+        let material = self.state.material_count;
+        let ctx = stage_context!(self);
+        let st = &mut self.state;
+        self.kernel_sum.clear();
+        self.kernel_sum.extend_from_slice(&st.number_density[..material]);
+        self.fill_columns.resize(material, surface_fill::Column::NONE);
+        surface_fill::place_columns(&ctx, &self.position_star, &self.kernel_sum, &mut self.fill_columns);
+        // The rows within re of a surface carry the weight of at most re + l/2 of material.
+        let density = self.scene.material.density_kg_m3;
+        let g = self.gravity.map_or(0.0, |g| g[0].hypot(g[1]));
+        let weight = 2.0 * density * g * (ctx.support_radius() + 0.5 * self.lattice.spacing_m);
+        let cap = hydrostatic_number_density(self.lattice.n0, weight, density, self.scene.numerics.sound_speed_m_s);
+        let (position, columns) = (&self.position_star, &self.fill_columns);
+        surface_fill::complete(&ctx, position, columns, &self.kernel_sum, cap, &mut st.number_density[..material]);
     }
 
     /// Tait equation of state p = ρc0²/γ ((n*/n0)^γ − 1), clipped at 0.
@@ -84,10 +104,9 @@ impl Simulation {
     pub(super) fn place_surface_points(&mut self) {
         let material = self.state.material_count;
         let ctx = stage_context!(self);
-        let kernel_sum = match self.scene.numerics.number_density {
-            NumberDensityForm::Summation => &self.state.number_density[..material],
-            NumberDensityForm::Continuity => &self.kernel_sum[..],
-        };
+        let plain_sum =
+            self.scene.numerics.number_density == NumberDensityForm::Summation && !self.scene.numerics.surface_fill;
+        let kernel_sum = if plain_sum { &self.state.number_density[..material] } else { &self.kernel_sum[..] };
         self.surface_points.resize(material, surface_points::NO_POINT);
         surface_points::place(&ctx, &self.position_star, kernel_sum, &mut self.surface_points);
         // Half a spacing from a surface at p = 0 a particle carries at most the weight of

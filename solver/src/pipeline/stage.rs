@@ -29,6 +29,8 @@ pub enum Stage {
     ParticleCollision,
     /// Number density n*: the kernel sum at r*, or the continuity equation.
     NumberDensity,
+    /// The kernel sum completed above the outer surface layer (`numerics.surface_fill`).
+    SurfaceFill,
     /// Tait equation of state, clipped at 0.
     EquationOfState,
     /// Free-surface detection n* < β n0 → p = 0.
@@ -55,7 +57,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 21] = [
+    pub const ALL: [Stage; 22] = [
         Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
@@ -66,6 +68,7 @@ impl Stage {
         Stage::ArtificialViscosity,
         Stage::ParticleCollision,
         Stage::NumberDensity,
+        Stage::SurfaceFill,
         Stage::EquationOfState,
         Stage::FreeSurface,
         Stage::SurfacePoints,
@@ -90,6 +93,7 @@ impl Stage {
             Stage::ArtificialViscosity => scene.numerics.artificial_viscosity > 0.0,
             Stage::FreeSurface => scene.physics.free_surface,
             Stage::SurfacePoints => scene.numerics.surface_points,
+            Stage::SurfaceFill => scene.numerics.surface_fill,
             Stage::ParticleShifting => scene.numerics.particle_shifting == ParticleShifting::Fickian,
             Stage::PressureSmoothing => scene.physics.noise_control == NoiseControl::PressureSmoothing,
             Stage::WallPressure => !scene.walls.is_empty(),
@@ -143,6 +147,7 @@ impl Stage {
             Stage::EquationOfState => "equation_of_state",
             Stage::FreeSurface => "free_surface",
             Stage::SurfacePoints => "surface_points",
+            Stage::SurfaceFill => "surface_fill",
             Stage::PressureSmoothing => "pressure_smoothing",
             Stage::WallPressure => "wall_pressure",
             Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {
@@ -247,6 +252,10 @@ mod tests {
         assert!(named.contains(&"continuity_density".to_string()) && !named.contains(&"number_density".to_string()));
         assert!(named.contains(&"pressure_smoothing".to_string()) && named.contains(&"particle_collision".to_string()));
         assert!(!named.contains(&"free_surface".to_string()) && !named.contains(&"reorder_by_cell".to_string()));
+        let filled = StagePlan::for_scene(&scene(&["numerics.surface_fill=true"])).names();
+        let after_density = filled.iter().position(|n| n == "number_density").map(|i| &filled[i + 1]);
+        assert_eq!(after_density.map(String::as_str), Some("surface_fill"), "{filled:?}");
+        assert_eq!(filled.len(), plain.len() + 1);
         let moving = StagePlan::for_scene(&scene(&[
             "walls.0.motion={ translate_m_s = [0, 1] }",
             "inlets=[{ origin_m = [-0.5, 0.0], velocity_m_s = [0.5, 0], thickness_m = 0.005 }]",

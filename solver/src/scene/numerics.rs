@@ -70,6 +70,11 @@ pub struct Numerics {
     /// `consistent` pressure gradient: a pressure condition at free surfaces.
     #[serde(default, skip_serializing_if = "is_default")]
     pub surface_points: bool,
+    /// The kernel sum of the `summation` number density completed above the outer surface
+    /// layer by columns of virtual particles at rest (`stages/surface_fill.rs`), so that
+    /// the rows under a free surface read their compression, not the kernel's truncation.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub surface_fill: bool,
     /// Particle shifting after the integration: `none` (the paper's) or `fickian` (down
     /// the concentration gradient, only along the surface at free surfaces).
     #[serde(default, skip_serializing_if = "is_default")]
@@ -128,6 +133,10 @@ pub enum PressureGradient {
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
+    /// The symmetric form with its linear part multiplied by the inverse moment matrix:
+    /// M⁻¹ Σ (p_j − p_i) r/r² w + 2 p_i Σ r/r² w, exact for a linear field on a full
+    /// neighbourhood, pushing a one-sided neighbourhood outwards as the symmetric form does.
+    SymmetricCorrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
     /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
     /// form where the neighbourhood is too one-sided to invert).

@@ -236,6 +236,13 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
             "the surface points are read only by numerics.pressure_gradient = \"consistent\"",
         );
     }
+    if n.surface_fill && n.number_density != crate::scene::NumberDensityForm::Summation {
+        c.fail(
+            "numerics.surface_fill",
+            "the surface fill completes the kernel sum of numerics.number_density = \"summation\"; \
+             the continuity density reads no kernel sum",
+        );
+    }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

@@ -14,6 +14,7 @@ pub mod pressure_gradient;
 pub mod shifting;
 pub mod strain_rate;
 pub mod stress_moment;
+pub mod surface_fill;
 pub mod surface_points;
 pub mod viscous;
 pub mod viscous_cg;

@@ -1,0 +1,139 @@
+//! Kernel sum completed above the free surface: each particle of the outer surface layer
+//! carries a column of virtual particles at the rest spacing l along its outward normal,
+//! up to the support radius, and the kernel sum n_i of every particle adds the weights of
+//! the virtual particles of its neighbours (and its own). The rows under a surface then
+//! see a whole neighbourhood, so the equation of state reads their compression, not the
+//! truncation of the kernel (a ghost layer above the surface: the virtual particles are
+//! material at rest at n0, without pressure or velocity, and only the number density
+//! reads them).
+
+use super::StageContext;
+use super::surface_points::OUTER_LAYER_DENSITY_RATIO;
+use crate::kernel::weight;
+use crate::neighbours::CHUNK;
+use rayon::prelude::*;
+
+/// Most virtual particles a column holds (support ratios up to 6).
+pub const MAX_COLUMN: usize = 6;
+
+/// A virtual particle closer than this many spacings to a real one is not placed, nor
+/// are the ones beyond it in its column (the column runs into material or a wall).
+pub const OCCUPIED_SPACINGS: f64 = 0.9;
+
+/// The column of virtual particles above one particle: outward unit normal and how many
+/// of its points k l ν (k = 1 …) are placed (0: none, not on the outer layer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Column {
+    pub normal: [f64; 2],
+    pub count: u8,
+}
+
+impl Column {
+    pub const NONE: Column = Column { normal: [0.0; 2], count: 0 };
+}
+
+/// Writes the column of each material particle `0..out.len()` from its kernel sum and the
+/// positions it was found at: particles with a sum under 0.8 n0 (the outer layer: 0.63 n0
+/// on a flat surface, 0.91 n0 one layer in) get the points k l ν with k l < re that no
+/// real particle occupies.
+pub fn place_columns(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out: &mut [Column]) {
+    let re = ctx.support_radius();
+    let (n0, l) = (ctx.lattice.n0, ctx.lattice.spacing_m);
+    let reach = ((re / l - 1e-9).floor() as usize).min(MAX_COLUMN);
+    let occupied2 = (OCCUPIED_SPACINGS * l).powi(2);
+    out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, column) in chunk.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            *column = Column::NONE;
+            if kernel_sum[i] >= OUTER_LAYER_DENSITY_RATIO * n0 {
+                continue;
+            }
+            // The neighbours lie inward: the outward normal is minus their weighted mean.
+            let mut towards = [0.0; 2];
+            for &j in ctx.neighbours.neighbours(i) {
+                let d = ctx.space.delta(position[i], position[j as usize]);
+                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                towards[0] += w * d[0];
+                towards[1] += w * d[1];
+            }
+            let length = towards[0].hypot(towards[1]);
+            if length == 0.0 {
+                continue;
+            }
+            let normal = [-towards[0] / length, -towards[1] / length];
+            let mut count = 0;
+            'column: for step in 1..=reach {
+                let offset = [step as f64 * l * normal[0], step as f64 * l * normal[1]];
+                for &j in ctx.neighbours.neighbours(i) {
+                    let d = ctx.space.delta(position[i], position[j as usize]);
+                    let (x, y) = (d[0] - offset[0], d[1] - offset[1]);
+                    if x * x + y * y < occupied2 {
+                        break 'column;
+                    }
+                }
+                count = step as u8;
+            }
+            *column = Column { normal, count };
+        }
+    });
+}
+
+/// n_i = Σ_j w_ij + Σ over the columns of i and its material neighbours of w(|r_i − r_v|),
+/// for material particles `0..out.len()` (`kernel_sum` the plain sums, `out` the completed),
+/// the completion raising n_i to `cap` at most (the columns stand in for material within
+/// re of a surface, which carries little weight; a column that runs through a disordered
+/// face must not read as a compression).
+pub fn complete(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    columns: &[Column],
+    kernel_sum: &[f64],
+    cap: f64,
+    out: &mut [f64],
+) {
+    let re = ctx.support_radius();
+    let l = ctx.lattice.spacing_m;
+    let material = out.len();
+    out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, slot) in chunk.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            let mut n = column_weight(columns[i], [0.0; 2], l, re);
+            for &j in ctx.neighbours.neighbours(i) {
+                let j = j as usize;
+                if j < material && columns[j].count > 0 {
+                    let d = ctx.space.delta(position[i], position[j]);
+                    n += column_weight(columns[j], d, l, re);
+                }
+            }
+            *slot = kernel_sum[i] + n.min((cap - kernel_sum[i]).max(0.0));
+        }
+    });
+}
+
+/// Σ_k w(|d + k l ν|) over the points of a column whose owner is at `d` from the particle.
+fn column_weight(column: Column, d: [f64; 2], l: f64, re: f64) -> f64 {
+    (1..=column.count as usize)
+        .map(|step| {
+            let s = step as f64 * l;
+            let (x, y) = (d[0] + s * column.normal[0], d[1] + s * column.normal[1]);
+            weight((x * x + y * y).sqrt(), re)
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_column_above_a_flat_surface_continues_the_lattice() {
+        // The owner at the origin, the particle one spacing below and one to the side:
+        // its column's points are at (−1, 1 + k) l from it.
+        let (l, re) = (1.0, 4.0);
+        let column = Column { normal: [0.0, 1.0], count: 3 };
+        let got = column_weight(column, [-1.0, 1.0], l, re);
+        let want: f64 = (1..=3).map(|k| weight((1.0f64 + (1.0 + k as f64).powi(2)).sqrt(), re)).sum();
+        assert!((got - want).abs() < 1e-15, "{got} against {want}");
+        assert_eq!(column_weight(Column::NONE, [0.0, 0.0], l, re), 0.0);
+    }
+}

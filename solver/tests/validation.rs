@@ -275,10 +275,3 @@ fn surface_fill_errors_name_their_key() {
     load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
         .unwrap_or_else(|e| panic!("the surface fill with the kernel sum is valid: {e}"));
 }
-
-#[test]
-fn symmetric_corrected_is_a_pressure_gradient_form() {
-    let overrides = ["numerics.pressure_gradient=\"symmetric_corrected\"".to_string()];
-    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
-        .unwrap_or_else(|e| panic!("symmetric_corrected is valid: {e}"));
-}

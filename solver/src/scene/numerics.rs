@@ -133,10 +133,6 @@ pub enum PressureGradient {
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
-    /// The symmetric form with its linear part multiplied by the inverse moment matrix:
-    /// M⁻¹ Σ (p_j − p_i) r/r² w + 2 p_i Σ r/r² w, exact for a linear field on a full
-    /// neighbourhood, pushing a one-sided neighbourhood outwards as the symmetric form does.
-    SymmetricCorrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
     /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
     /// form where the neighbourhood is too one-sided to invert).

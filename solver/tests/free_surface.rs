@@ -1,9 +1,11 @@
 //! Free surfaces that carry their weight: a granular layer at rest on a flat bed with the
 //! free-surface treatments (continuity number density with density diffusion, consistent
 //! pressure gradient, tangential no-slip wall; docs/method.md, "Free-surface treatments"),
-//! against hydrostatics, and the paper's own scheme beside it; the shipped water dam-break
+//! against hydrostatics, and the paper's own scheme and the surface fill (the kernel sum
+//! completed above the surface, with the symmetric gradient) beside it; the shipped water dam-break
 //! in its tank and against Koshizuka & Oka's experiment; the a = 0.5 column's plateau;
-//! the a = 1.25 column's summit with the full-stress viscous operator.
+//! the a = 1.25 column's summit with the full-stress viscous operator and with the surface
+//! fill.
 
 mod common;
 use common::{column, load, read_csv, run_scene};
@@ -310,6 +312,61 @@ fn a_low_columns_plateau_stays_put_with_the_treatments_and_a_stiffer_cap() {
     assert!(sink.abs() <= 0.5, "the plateau moved {sink:.3} l (bound 0.5 l)");
 }
 
+/// Runout and summit (m) of the deposit at 0.6 s of the paper's column (a = 1.25,
+/// `cases/column_collapse.toml`) with `extra` overrides: the right-hand front and the top
+/// of the surface probe's bins at least two layers thick (lone grains ahead are not the
+/// deposit), as `grainflow study` measures them.
+fn column_deposit(extra: &[&str], label: &str) -> (f64, f64) {
+    let mut overrides = vec!["output.snapshot_interval_s=0"];
+    overrides.extend_from_slice(extra);
+    let scene = load("column_collapse.toml", &overrides);
+    let (m, dir) = run_scene(&scene, label, 1);
+    assert_eq!(m.status, RunStatus::Succeeded, "{label}: {}", m.message);
+    let (h, rows) = read_csv(&dir.join("probes/surface.csv"));
+    let (ct, cx, cs) = (column(&h, "time_s"), column(&h, "x_m"), column(&h, "surface_y_m"));
+    let last = rows.iter().map(|r| r[ct]).fold(f64::MIN, f64::max);
+    let l = scene.numerics.particle_spacing_m;
+    let bins = rows.iter().filter(|r| r[ct] == last && r[cs] >= 2.0 * l);
+    bins.fold((0.0f64, 0.0f64), |(x, y), r| (x.max(r[cx]), y.max(r[cs])))
+}
+
+/// Lube et al. (2005)'s summit a^(2/5) L0 and runout L0 (1 + 1.2 a) of the paper's column
+/// (L0 = 0.04 m, a = 1.25), m.
+fn column_law() -> (f64, f64) {
+    (0.04 * 1.25f64.powf(0.4), 0.04 * (1.0 + 1.2 * 1.25))
+}
+
+/// The paper's column with the surface fill and the symmetric gradient against the
+/// paper's scheme (`cases/column_collapse.toml` as shipped), deposits at 0.6 s. Reference:
+/// Lube et al. (2005), summit 0.0437 m and runout 0.100 m. Bounds: the fill brings the
+/// summit at least 5 points of error nearer the experiment, and the runout stays within
+/// the 5 % of the law the issue asks to keep; the released faces run without tripping a
+/// guard (the fill's cap exists because they did). Measured: summit 0.0251 m (−42.7 %) →
+/// 0.0291 m (−33.6 %); runout 0.1025 m (+2.5 %) for both.
+#[test]
+fn surface_fill_raises_the_columns_summit_and_keeps_its_runout() {
+    let (paper, filled) = std::thread::scope(|s| {
+        let paper = s.spawn(|| column_deposit(&[], "column_paper"));
+        let filled = s.spawn(|| {
+            column_deposit(&["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric\""], "column_fill")
+        });
+        (paper.join().unwrap(), filled.join().unwrap())
+    });
+    let (law_summit, law_runout) = column_law();
+    let error = |summit: f64| summit / law_summit - 1.0;
+    println!(
+        "summit {:.4} m ({:+.1} %) -> {:.4} m ({:+.1} %); runout {:.4} -> {:.4} m (law {law_runout:.4})",
+        paper.1,
+        100.0 * error(paper.1),
+        filled.1,
+        100.0 * error(filled.1),
+        paper.0,
+        filled.0
+    );
+    assert!(error(filled.1).abs() <= error(paper.1).abs() - 0.05, "summit {:.4} -> {:.4} m", paper.1, filled.1);
+    assert!((filled.0 / law_runout - 1.0).abs() <= 0.05, "runout {:.4} m against {law_runout:.4} m", filled.0);
+}
+
 /// The paper's column (a = 1.25, `cases/column_collapse.toml`) with the treatments and
 /// η_t = 5000 Pa·s of the plateau test, its viscous term once as the paper's Laplacian
 /// and once as the divergence of the whole stress (`numerics.viscous_operator =
@@ -325,36 +382,22 @@ fn a_low_columns_plateau_stays_put_with_the_treatments_and_a_stiffer_cap() {
 #[test]
 fn full_stress_raises_the_columns_summit_toward_the_experiment() {
     let deposit = |operator: &str| {
-        let scene = load(
-            "column_collapse.toml",
-            &[
-                "output.snapshot_interval_s=0",
-                TREATMENTS[0],
-                "numerics.pressure_gradient=\"corrected\"",
-                TREATMENTS[2],
-                "mu_i.eta_max_pa_s=5000.0",
-                &format!("numerics.viscous_operator=\"{operator}\""),
-            ],
-        );
-        let (m, dir) = run_scene(&scene, &format!("column_{operator}"), 1);
-        assert_eq!(m.status, RunStatus::Succeeded, "{operator}: {}", m.message);
-        let (h, rows) = read_csv(&dir.join("probes/surface.csv"));
-        let (ct, cx, cs) = (column(&h, "time_s"), column(&h, "x_m"), column(&h, "surface_y_m"));
-        let last = rows.iter().map(|r| r[ct]).fold(f64::MIN, f64::max);
-        let l = scene.numerics.particle_spacing_m;
-        // The deposit: bins at least two layers thick (lone grains ahead are not it); its
-        // right-hand front, as the study measures it.
-        let bins = rows.iter().filter(|r| r[ct] == last && r[cs] >= 2.0 * l);
-        let (runout, summit) = bins.fold((0.0f64, 0.0f64), |(x, y), r| (x.max(r[cx]), y.max(r[cs])));
-        (runout, summit)
+        let viscous = format!("numerics.viscous_operator=\"{operator}\"");
+        let treatments = [
+            TREATMENTS[0],
+            "numerics.pressure_gradient=\"corrected\"",
+            TREATMENTS[2],
+            "mu_i.eta_max_pa_s=5000.0",
+            viscous.as_str(),
+        ];
+        column_deposit(&treatments, &format!("column_{operator}"))
     };
     let ((lap_runout, lap_summit), (full_runout, full_summit)) = std::thread::scope(|s| {
         let laplacian = s.spawn(|| deposit("laplacian"));
         let full = s.spawn(|| deposit("full_stress"));
         (laplacian.join().unwrap(), full.join().unwrap())
     });
-    // Half-width L0 = 0.04 m, a = 1.25.
-    let (law_summit, law_runout) = (0.04 * 1.25f64.powf(0.4), 0.04 * (1.0 + 1.2 * 1.25));
+    let (law_summit, law_runout) = column_law();
     let error = |summit: f64| summit / law_summit - 1.0;
     println!(
         "summit {lap_summit:.4} m ({:+.1} %) -> {full_summit:.4} m ({:+.1} %); runout {lap_runout:.4} -> {full_runout:.4} m (law {law_runout:.4})",

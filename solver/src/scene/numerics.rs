@@ -73,6 +73,8 @@ pub struct Numerics {
     /// The kernel sum of the `summation` number density completed above the outer surface
     /// layer by columns of virtual particles at rest (`stages/surface_fill.rs`), so that
     /// the rows under a free surface read their compression, not the kernel's truncation.
+    /// Use it with the `symmetric` gradient: the difference-only forms leave the filled
+    /// layer at a uniform pressure offset (docs/accuracy.md, "The surface fill").
     #[serde(default, skip_serializing_if = "is_default")]
     pub surface_fill: bool,
     /// Particle shifting after the integration: `none` (the paper's) or `fickian` (down

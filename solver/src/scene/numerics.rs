@@ -135,6 +135,8 @@ pub enum PressureGradient {
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
+    /// The symmetric form multiplied by the inverse moment matrix.
+    SymmetricCorrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
     /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
     /// form where the neighbourhood is too one-sided to invert).

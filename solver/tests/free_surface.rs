@@ -124,48 +124,65 @@ fn surface_fill_completes_the_kernel_sum_of_a_lattice_layer() {
 }
 
 /// The kernel sum completed by the surface fill, with the symmetric gradient (whose
-/// one-sided sum at the top row acts as the surface's p = 0) and the tangential wall, on
-/// the layer at rest (H/l = 10 and 20, no noise control; the reference and the issue's
-/// bounds as above). Below the top layer every particle is within 2 % of hydrostatic and
-/// the bed within 1 %, with no layer lost; the top layer itself, whose hydrostatic
-/// pressure is half a layer's weight ρ g l / 2, carries 0.31–0.33 of it too much (the
-/// one-sided symmetric sum sets it, not the fill), so it is held to a quarter of a layer's
-/// weight: the 2 % there is not met by this scheme (docs/accuracy.md).
-/// Measured: H/l = 10: below the top 1.4 %, bed 0.05 %, top +0.17 ρ g l; H/l = 20: 1.9 %,
-/// 0.36 %, +0.16 ρ g l.
+/// one-sided sum at the top row acts as the surface's p = 0) and the tangential wall, on the layer at rest (H/l = 10
+/// and 20, no noise control; the reference and the bounds as above). Below the
+/// top layer every particle is within 2 % of hydrostatic and the bed within 1 %, with no
+/// layer lost; the top layer itself, whose hydrostatic pressure is half a layer's weight
+/// ρ g l / 2, carries 0.31–0.33 of it too much (the one-sided symmetric sum sets it, not
+/// the fill), so it is held to a quarter of a layer's weight: the 2 % there is not
+/// met by this scheme (docs/accuracy.md). Measured: H/l = 10: below the top 1.4 %, bed
+/// 0.05 %, top +0.17 ρ g l; H/l = 20: 1.9 %, 0.36 %, +0.16 ρ g l.
 #[test]
 fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
-    for l in [0.0029, 0.00145] {
-        let fill = [
-            "numerics.surface_fill=true",
-            "numerics.pressure_gradient=\"symmetric\"",
-            "numerics.wall_no_slip=\"tangential\"",
-            "physics.noise_control=\"none\"",
-        ];
-        let mut sim = layer_at_rest(l, &fill);
-        let m = sim.state.material_count;
-        let top = |s: &Simulation| (0..m).map(|i| s.state.position[i][1]).fold(f64::MIN, f64::max);
-        let (surface, top_before) = (top(&sim) + 0.5 * l, top(&sim));
-        while sim.state.time_s < 0.5 - 1e-9 {
-            sim.step(None).expect("layer at rest with the surface fill");
+    // The two spacings run side by side.
+    std::thread::scope(|s| {
+        for l in [0.0029, 0.00145] {
+            s.spawn(move || {
+                let (below, top_excess, bed, rise) = filled_layer_errors(l);
+                println!(
+                    "l = {l}: below the top {below:.4}, top layer {top_excess:+.3} ρgl, bed {bed:.4}, rise {rise:.3} l"
+                );
+                assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.2} %", below * 100.0);
+                assert!(top_excess.abs() < 0.25, "l = {l}: top layer off by {top_excess:.3} of a layer's weight");
+                assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
+                assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+            });
         }
-        let st = &sim.state;
-        let expected = |i: usize| RHO * G * (surface - st.position[i][1]);
-        let top_layer = |i: usize| st.position[i][1] > surface - l;
-        let below = (0..m).filter(|&i| !top_layer(i)).map(|i| (st.pressure[i] - expected(i)).abs() / expected(i));
-        let below = below.fold(0.0, f64::max);
-        let layer_weight = RHO * G * l;
-        let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
-        let top_excess = top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a });
-        let walls = (m..st.len()).filter(|&i| st.kind[i] == ParticleKind::Wall && st.position[i][1] > -l);
-        let bed = walls.map(|i| (st.pressure[i] - expected(i)).abs() / expected(i)).fold(0.0, f64::max);
-        let rise = (top(&sim) - top_before) / l;
-        println!("l = {l}: below the top {below:.4}, top layer {top_excess:+.3} ρgl, bed {bed:.4}, rise {rise:.3} l");
-        assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.2} %", below * 100.0);
-        assert!(top_excess.abs() < 0.25, "l = {l}: top layer off by {top_excess:.3} of a layer's weight");
-        assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
-        assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+    });
+}
+
+/// The layer at rest with the surface fill, the symmetric gradient and the tangential wall
+/// at spacing `l`, to 0.5 s: (worst relative pressure error under the top
+/// layer, the top layer's worst signed error in layer weights ρ g l, worst relative bed
+/// error, the top particle's rise in spacings).
+fn filled_layer_errors(l: f64) -> (f64, f64, f64, f64) {
+    let fill = [
+        "numerics.surface_fill=true",
+        "numerics.pressure_gradient=\"symmetric\"",
+        "numerics.wall_no_slip=\"tangential\"",
+        "physics.noise_control=\"none\"",
+    ];
+    let mut sim = layer_at_rest(l, &fill);
+    let m = sim.state.material_count;
+    let top = |s: &Simulation| (0..m).map(|i| s.state.position[i][1]).fold(f64::MIN, f64::max);
+    let (surface, top_before) = (top(&sim) + 0.5 * l, top(&sim));
+    while sim.state.time_s < 0.5 - 1e-9 {
+        sim.step(None).expect("layer at rest with the surface fill");
     }
+    let st = &sim.state;
+    let expected = |i: usize| RHO * G * (surface - st.position[i][1]);
+    let top_layer = |i: usize| st.position[i][1] > surface - l;
+    let below = (0..m).filter(|&i| !top_layer(i)).map(|i| (st.pressure[i] - expected(i)).abs() / expected(i));
+    let layer_weight = RHO * G * l;
+    let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
+    let walls = (m..st.len()).filter(|&i| st.kind[i] == ParticleKind::Wall && st.position[i][1] > -l);
+    let bed = walls.map(|i| (st.pressure[i] - expected(i)).abs() / expected(i)).fold(0.0, f64::max);
+    (
+        below.fold(0.0, f64::max),
+        top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a }),
+        bed,
+        (top(&sim) - top_before) / l,
+    )
 }
 
 /// The shipped water dam-break (`cases/water_dam_break.toml`: a 0.25 m × 0.5 m column,

@@ -37,7 +37,8 @@ pub struct Numerics {
     /// Iteration cap of the implicit viscous solve.
     #[serde(default = "default_cg_max_iterations")]
     pub cg_max_iterations: u32,
-    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka), `symmetric`, or `corrected` (first-order consistent linear part).
+    /// Pressure gradient form: `min_pressure` (Koshizuka & Oka), `symmetric`, `corrected`
+    /// (first-order consistent linear part) or `consistent`.
     #[serde(default)]
     pub pressure_gradient: PressureGradient,
     /// Velocity gradient of the strain rate: `plain` MPS gradient or `corrected` by the
@@ -135,8 +136,6 @@ pub enum PressureGradient {
     Symmetric,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
-    /// The symmetric form multiplied by the inverse moment matrix.
-    SymmetricCorrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
     /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
     /// form where the neighbourhood is too one-sided to invert).

@@ -30,8 +30,7 @@ pub fn correct_velocity(
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment =
-        matches!(form, PressureGradient::Corrected | PressureGradient::SymmetricCorrected | PressureGradient::Consistent);
+    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
     let material = velocity.len();
     let memory = memory_chunks(memory, material);
     velocity.par_chunks_mut(CHUNK).zip(memory).enumerate().for_each(|(c, (chunk, mut memory))| {
@@ -159,11 +158,6 @@ impl GradientSums {
                 let repulsive = p - min;
                 [linear[0] + repulsive * d[0], linear[1] + repulsive * d[1]]
             }
-            PressureGradient::SymmetricCorrected => {
-                let p = own_pressure;
-                let th: f64 = std::env::var("GF_TH").map(|s| s.parse().unwrap()).unwrap_or(0.5);
-                super::moment::corrected_with_threshold([w[0] + p * d[0], w[1] + p * d[1]], self.moment, gradient_coefficient, th)
-            }
             PressureGradient::Consistent => {
                 // Exact for a linear pressure field wherever M can be inverted, surface
                 // particles included, plus the repulsive part of the pressure left once
@@ -233,8 +227,7 @@ fn fused<const UNIFORM: bool>(
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment =
-        matches!(form, PressureGradient::Corrected | PressureGradient::SymmetricCorrected | PressureGradient::Consistent);
+    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
     let material = source.len();
     let (eta, mean, solid) = (viscous.viscosity, viscous.mean, viscous.solid_velocity);
     let memory = memory_chunks(memory, out.len());

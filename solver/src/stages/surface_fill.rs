@@ -8,7 +8,7 @@
 //! reads them).
 
 use super::StageContext;
-use super::surface_points::OUTER_LAYER_DENSITY_RATIO;
+use super::surface_points::{OUTER_LAYER_DENSITY_RATIO, towards_neighbours};
 use crate::kernel::weight;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
@@ -48,15 +48,7 @@ pub fn place_columns(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f6
             if kernel_sum[i] >= OUTER_LAYER_DENSITY_RATIO * n0 {
                 continue;
             }
-            // The neighbours lie inward: the outward normal is minus their weighted mean.
-            let mut towards = [0.0; 2];
-            for &j in ctx.neighbours.neighbours(i) {
-                let d = ctx.space.delta(position[i], position[j as usize]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                towards[0] += w * d[0];
-                towards[1] += w * d[1];
-            }
-            let length = towards[0].hypot(towards[1]);
+            let (towards, length) = towards_neighbours(ctx, position, i, re);
             if length == 0.0 {
                 continue;
             }

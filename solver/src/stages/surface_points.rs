@@ -18,6 +18,20 @@ pub const OUTER_LAYER_DENSITY_RATIO: f64 = 0.8;
 /// A point that is not placed (the particle is not on the outer surface).
 pub const NO_POINT: [f64; 2] = [f64::NAN, f64::NAN];
 
+/// Σ_j w_ij r_ij over particle i's neighbours and its length: the neighbours lie inward,
+/// so the outward normal of a surface particle is minus this direction.
+#[inline]
+pub fn towards_neighbours(ctx: &StageContext, position: &[[f64; 2]], i: usize, re: f64) -> ([f64; 2], f64) {
+    let mut towards = [0.0; 2];
+    for &j in ctx.neighbours.neighbours(i) {
+        let d = ctx.space.delta(position[i], position[j as usize]);
+        let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+        towards[0] += w * d[0];
+        towards[1] += w * d[1];
+    }
+    (towards, towards[0].hypot(towards[1]))
+}
+
 /// Writes the surface point of each material particle `0..out.len()` (NO_POINT where it
 /// has none) from its kernel sum and the positions it was found at.
 pub fn place(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out: &mut [[f64; 2]]) {
@@ -30,15 +44,7 @@ pub fn place(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out:
             if kernel_sum[i] >= OUTER_LAYER_DENSITY_RATIO * n0 {
                 continue;
             }
-            // The neighbours lie inward: the outward normal is minus their weighted mean.
-            let mut towards = [0.0; 2];
-            for &j in ctx.neighbours.neighbours(i) {
-                let d = ctx.space.delta(position[i], position[j as usize]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                towards[0] += w * d[0];
-                towards[1] += w * d[1];
-            }
-            let length = towards[0].hypot(towards[1]);
+            let (towards, length) = towards_neighbours(ctx, position, i, re);
             if length > 0.0 {
                 let p = position[i];
                 *point = [p[0] - 0.5 * l * towards[0] / length, p[1] - 0.5 * l * towards[1] / length];

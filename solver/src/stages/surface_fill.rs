@@ -53,19 +53,19 @@ pub fn place_columns(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f6
                 continue;
             }
             let normal = [-towards[0] / length, -towards[1] / length];
-            let mut count = 0;
-            'column: for step in 1..=reach {
-                let offset = [step as f64 * l * normal[0], step as f64 * l * normal[1]];
-                for &j in ctx.neighbours.neighbours(i) {
-                    let d = ctx.space.delta(position[i], position[j as usize]);
-                    let (x, y) = (d[0] - offset[0], d[1] - offset[1]);
+            // The column ends before the first of its points that a neighbour occupies.
+            let mut count = reach;
+            for &j in ctx.neighbours.neighbours(i) {
+                let d = ctx.space.delta(position[i], position[j as usize]);
+                for step in 1..=count {
+                    let (x, y) = (d[0] - step as f64 * l * normal[0], d[1] - step as f64 * l * normal[1]);
                     if x * x + y * y < occupied2 {
-                        break 'column;
+                        count = step - 1;
+                        break;
                     }
                 }
-                count = step as u8;
             }
-            *column = Column { normal, count };
+            *column = Column { normal, count: count as u8 };
         }
     });
 }

@@ -8,7 +8,7 @@
 //! fill.
 
 mod common;
-use common::{column, load, read_csv, run_scene};
+use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};
 use grainflow_solver::geometry::ParticleKind;
 use grainflow_solver::output::manifest::{Manifest, RunStatus};
 use grainflow_solver::pipeline::Simulation;
@@ -123,15 +123,17 @@ fn surface_fill_completes_the_kernel_sum_of_a_lattice_layer() {
     assert!(lowest < 0.7, "the plain sum's top row was expected near 0.63 n0, got {lowest:.3}");
 }
 
-/// The kernel sum completed by the surface fill, with the symmetric gradient (whose
-/// one-sided sum at the top row acts as the surface's p = 0) and the tangential wall, on the layer at rest (H/l = 10
-/// and 20, no noise control; the reference and the bounds as above). Below the
-/// top layer every particle is within 2 % of hydrostatic and the bed within 1 %, with no
-/// layer lost; the top layer itself, whose hydrostatic pressure is half a layer's weight
-/// ρ g l / 2, carries 0.31–0.33 of it too much (the one-sided symmetric sum sets it, not
-/// the fill), so it is held to a quarter of a layer's weight: the 2 % there is not
-/// met by this scheme (docs/accuracy.md). Measured: H/l = 10: below the top 1.4 %, bed
-/// 0.05 %, top +0.17 ρ g l; H/l = 20: 1.9 %, 0.36 %, +0.16 ρ g l.
+/// The free-surface scheme (`common::FREE_SURFACE_SCHEME`: the kernel sum completed by the
+/// surface fill, the filled symmetric gradient, whose one-sided sum at the top row acts as
+/// the surface's p = 0, and the tangential wall; the same set the incline test of
+/// tests/physics.rs runs) on the layer at rest (H/l = 10 and 20; the reference and the
+/// issue's bounds as above). Below the top layer every particle is within 2 % of
+/// hydrostatic and the bed within 1 %, with no layer lost; the top layer itself, whose
+/// hydrostatic pressure is half a layer's weight ρ g l / 2, carries about a third of it
+/// too much (the one-sided symmetric sum sets it, not the fill), so it is held to a
+/// quarter of a layer's weight: the 2 % there is not met by this scheme
+/// (docs/accuracy.md). Measured: H/l = 10: below the top 1.3 %, bed 0.10 %, top
+/// +0.17 ρ g l; H/l = 20: 1.9 %, 0.20 %, +0.17 ρ g l.
 #[test]
 fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
     // The two spacings run side by side.
@@ -151,18 +153,11 @@ fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
     });
 }
 
-/// The layer at rest with the surface fill, the symmetric gradient and the tangential wall
-/// at spacing `l`, to 0.5 s: (worst relative pressure error under the top
+/// The layer at rest with the free-surface scheme at spacing `l`, to 0.5 s: (worst relative pressure error under the top
 /// layer, the top layer's worst signed error in layer weights ρ g l, worst relative bed
 /// error, the top particle's rise in spacings).
 fn filled_layer_errors(l: f64) -> (f64, f64, f64, f64) {
-    let fill = [
-        "numerics.surface_fill=true",
-        "numerics.pressure_gradient=\"symmetric\"",
-        "numerics.wall_no_slip=\"tangential\"",
-        "physics.noise_control=\"none\"",
-    ];
-    let mut sim = layer_at_rest(l, &fill);
+    let mut sim = layer_at_rest(l, &FREE_SURFACE_SCHEME);
     let m = sim.state.material_count;
     let top = |s: &Simulation| (0..m).map(|i| s.state.position[i][1]).fold(f64::MIN, f64::max);
     let (surface, top_before) = (top(&sim) + 0.5 * l, top(&sim));

@@ -4,7 +4,7 @@
 //! Koshizuka & Oka's experiment is in tests/free_surface.rs, with its run to the end).
 
 mod common;
-use common::{column, load, read_csv, run_scene};
+use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};
 use grainflow_solver::output::manifest::RunStatus;
 
 const RHO: f64 = 2450.0;
@@ -89,13 +89,55 @@ fn assert_steady_incline(label: &str, theta_deg: f64, extra: &[&str]) {
     assert_incline_profile(label, theta_deg, 3.0, times, extra);
 }
 
+/// The free-surface scheme (`common::FREE_SURFACE_SCHEME`, docs/method.md "Surface fill")
+/// on the incline at 24.5° and H/l = 15, profile over 5–6 s. Reference: the analytic
+/// profile of docs/method.md §8. The issue asks a velocity L2 error and a pressure-slope
+/// error of at most 1 % at H/l = 25, which takes 9 minutes here (measured 0.53 % and
+/// 0.71 %, docs/accuracy.md); at H/l = 15, a fifth of the cost, the bounds are 3 % on the
+/// velocity (an error that falls as l does reaches 1 % at H/l = 25 from 1.7 % at 15; the
+/// margin is the profile's sampling noise) and 1 % on the pressure slope. Measured 2.2 %
+/// and 0.12 %; the case's scheme has 5.3 % and 0.3 % there.
+#[test]
+fn free_surface_scheme_holds_the_incline_on_its_steady_profile() {
+    let times = "probes.1.times_s=[5.0, 5.2, 5.4, 5.6, 5.8, 6.0]";
+    let spacing = "numerics.particle_spacing_m=0.00193333333333333";
+    let mut extra = FREE_SURFACE_SCHEME.to_vec();
+    extra.push(spacing);
+    let e = incline_profile_errors("incline-free-surface", 24.5, 6.0, times, &extra);
+    assert!(e.velocity_l2 < 0.03, "velocity L2 error {:.4} against the analytic profile", e.velocity_l2);
+    assert!(e.pressure_slope < 0.01, "pressure slope off ρ g cos θ by {:.2} %", 100.0 * e.pressure_slope);
+    assert!(e.mu_bulk < 0.01, "μ in the bulk off tan θ by {:.2} %", 100.0 * e.mu_bulk);
+}
+
 /// Runs the incline at H/l = 10 to `end_s` at θ = `theta_deg` with the late profile
 /// probe sampled at `times` and checks the profile averaged over those samples against
 /// the analytic one: velocity L2 under 10 %, pressure slope and bulk μ within 5 %.
 fn assert_incline_profile(label: &str, theta_deg: f64, end_s: f64, times: &str, extra: &[&str]) {
+    let mut overrides = vec!["numerics.particle_spacing_m=0.0029"];
+    overrides.extend_from_slice(extra);
+    let e = incline_profile_errors(label, theta_deg, end_s, times, &overrides);
+    assert!(e.velocity_l2 < 0.10, "velocity L2 error {:.3} against the analytic profile", e.velocity_l2);
+    assert!(e.pressure_slope < 0.05, "pressure slope off ρ g cos θ by {:.2} %", 100.0 * e.pressure_slope);
+    assert!(e.mu_bulk < 0.05, "μ in the bulk off tan θ by {:.2} %", 100.0 * e.mu_bulk);
+}
+
+/// Relative errors of an incline run's late profile against the analytic one.
+struct InclineErrors {
+    /// L2 error of u below 0.9 H over the analytic profile's L2 norm.
+    velocity_l2: f64,
+    /// |slope of p(y) − (−ρ g cos θ)| / ρ g cos θ, the least-squares slope below 0.9 H.
+    pressure_slope: f64,
+    /// |mean μ below 0.7 H − tan θ| / tan θ.
+    mu_bulk: f64,
+}
+
+/// Runs the incline case to `end_s` at θ = `theta_deg` with the late profile probe
+/// sampled at `times` and `extra` overrides (the spacing among them), and measures the
+/// profile averaged over those samples against the analytic one.
+fn incline_profile_errors(label: &str, theta_deg: f64, end_s: f64, times: &str, extra: &[&str]) -> InclineErrors {
     let end = format!("time.end_s={end_s}");
     let slope = format!("physics.gravity.incline_deg={theta_deg}");
-    let mut overrides = vec!["numerics.particle_spacing_m=0.0029", end.as_str(), times, slope.as_str()];
+    let mut overrides = vec![end.as_str(), times, slope.as_str()];
     overrides.extend_from_slice(extra);
     let scene = load("incline_periodic.toml", &overrides);
     let (m, dir) = run_scene(&scene, label, 2);
@@ -128,27 +170,23 @@ fn assert_incline_profile(label: &str, theta_deg: f64, end_s: f64, times: &str, 
         mus.push(mean(cmu));
     }
     let l2 = (err2 / ref2).sqrt();
-    println!("{label}: velocity L2 error {l2:.4} against the analytic profile");
-    assert!(l2 < 0.10, "velocity L2 error {:.3} against the analytic profile", l2);
-
     let n = ys.len() as f64;
     let (my, mp) = (ys.iter().sum::<f64>() / n, ps.iter().sum::<f64>() / n);
     let slope = ys.iter().zip(&ps).map(|(y, p)| (y - my) * (p - mp)).sum::<f64>()
         / ys.iter().map(|y| (y - my).powi(2)).sum::<f64>();
     let expected = RHO * G * theta.cos();
-    assert!(
-        (-slope - expected).abs() / expected < 0.05,
-        "pressure slope {:.0} Pa/m vs ρ g cos θ = {expected:.0}",
-        -slope
-    );
-
     let bulk: Vec<f64> = ys.iter().zip(&mus).filter(|(y, _)| **y < 0.7 * H).map(|(_, m)| *m).collect();
     let mu_bulk = bulk.iter().sum::<f64>() / bulk.len() as f64;
-    assert!(
-        (mu_bulk - theta.tan()).abs() / theta.tan() < 0.05,
-        "μ in the bulk {mu_bulk:.3} vs tan θ = {:.3}",
-        theta.tan()
+    let e = InclineErrors {
+        velocity_l2: l2,
+        pressure_slope: (-slope - expected).abs() / expected,
+        mu_bulk: (mu_bulk - theta.tan()).abs() / theta.tan(),
+    };
+    println!(
+        "{label}: velocity L2 error {:.4}, pressure slope {:.4}, bulk μ {:.4} against the analytic profile",
+        e.velocity_l2, e.pressure_slope, e.mu_bulk
     );
+    e
 }
 
 /// The stability trap of docs/method.md §7: at the paper's Δt = 5e-5 s and l = 2 mm, material at

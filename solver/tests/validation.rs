@@ -274,4 +274,10 @@ fn surface_fill_errors_name_their_key() {
     let overrides = ["numerics.surface_fill=true".to_string(), "numerics.pressure_gradient=\"symmetric\"".to_string()];
     load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
         .unwrap_or_else(|e| panic!("the surface fill with the kernel sum is valid: {e}"));
+    let e = errors_with(&["numerics.pressure_gradient=\"symmetric_filled\""]);
+    assert_names(&e, "numerics.pressure_gradient", "surface_fill");
+    let overrides =
+        ["numerics.surface_fill=true".to_string(), "numerics.pressure_gradient=\"symmetric_filled\"".to_string()];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("symmetric_filled with the surface fill is valid: {e}"));
 }

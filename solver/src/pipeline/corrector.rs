@@ -15,6 +15,7 @@ impl Simulation {
         let pressure = &self.state.pressure;
         // The consistent form remembers each particle's last gradient.
         let surface = self.plan.runs(super::Stage::SurfacePoints).then_some(&self.surface_points[..]);
+        let fill = (form == PressureGradient::SymmetricFilled).then_some(&self.fill_columns[..]);
         let memory = (form == PressureGradient::Consistent).then(|| {
             self.pressure_gradient_memory.resize(material, [0.0; 2]);
             &mut self.pressure_gradient_memory[..]
@@ -38,6 +39,7 @@ impl Simulation {
                     &viscous,
                     &self.velocity_star,
                     surface,
+                    fill,
                     memory,
                     &mut self.velocity_corrected,
                 );
@@ -50,6 +52,7 @@ impl Simulation {
                 pressure,
                 dt / density,
                 surface,
+                fill,
                 memory,
                 &mut self.velocity_star,
             ),

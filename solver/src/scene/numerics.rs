@@ -134,6 +134,12 @@ pub enum PressureGradient {
     #[default]
     MinPressure,
     Symmetric,
+    /// The symmetric form with its linear part Σ (p_j − p_i) w r/r² corrected by the
+    /// inverse of the moment matrix of the neighbourhood completed by the surface fill's
+    /// columns (`numerics.surface_fill`): the identity on a lattice under a flat surface,
+    /// where the form is the symmetric one, and the sheared bulk's own moment matrix, where
+    /// the linear part is made exact.
+    SymmetricFilled,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact

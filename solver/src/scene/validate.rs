@@ -243,6 +243,13 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
              the continuity density reads no kernel sum",
         );
     }
+    if n.pressure_gradient == crate::scene::PressureGradient::SymmetricFilled && !n.surface_fill {
+        c.fail(
+            "numerics.pressure_gradient",
+            "symmetric_filled corrects by the moment matrix completed by the surface fill's columns; \
+             it needs numerics.surface_fill = true",
+        );
+    }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

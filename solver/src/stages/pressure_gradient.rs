@@ -6,6 +6,7 @@
 
 use super::StageContext;
 use super::moment::{corrected, try_corrected};
+use super::surface_fill::Column;
 use crate::neighbours::CHUNK;
 use crate::pairs::{Pair, for_each_gradient_pair};
 use crate::scene::{PressureGradient, ViscosityMean};
@@ -24,13 +25,15 @@ pub fn correct_velocity(
     pressure: &[f64],
     dt_over_density: f64,
     surface: Option<&[[f64; 2]]>,
+    fill: Option<&[Column]>,
     memory: Option<&mut [[f64; 2]]>,
     velocity: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
+    let with_moment =
+        matches!(form, PressureGradient::Corrected | PressureGradient::Consistent | PressureGradient::SymmetricFilled);
     let material = velocity.len();
     let memory = memory_chunks(memory, material);
     velocity.par_chunks_mut(CHUNK).zip(memory).enumerate().for_each(|(c, (chunk, mut memory))| {
@@ -44,6 +47,9 @@ pub fn correct_velocity(
             });
             if let Some(points) = surface {
                 sums.add_surface_points(ctx, points, i, pi, material);
+            }
+            if let Some(columns) = fill {
+                sums.add_fill_moment(ctx, columns, position, i);
             }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
             if let Some(m) = memory.as_deref_mut() {
@@ -72,6 +78,8 @@ struct GradientSums {
     weighted: [f64; 2],
     direction: [f64; 2],
     moment: [f64; 3],
+    /// The moment matrix with the surface fill's columns added (`symmetric_filled`).
+    filled_moment: [f64; 3],
     min_pressure: f64,
     reference: Option<[f64; 2]>,
 }
@@ -79,7 +87,14 @@ struct GradientSums {
 impl GradientSums {
     #[inline(always)]
     fn new(own_pressure: f64, reference: Option<[f64; 2]>) -> Self {
-        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure, reference }
+        Self {
+            weighted: [0.0; 2],
+            direction: [0.0; 2],
+            moment: [0.0; 3],
+            filled_moment: [0.0; 3],
+            min_pressure: own_pressure,
+            reference,
+        }
     }
 
     /// Adds the surface points (p = 0) of particle i and of its material neighbours
@@ -109,6 +124,37 @@ impl GradientSums {
         for &j in ctx.neighbours.neighbours(i) {
             if (j as usize) < material {
                 add(points[j as usize]);
+            }
+        }
+    }
+
+    /// Sets the filled moment matrix: the neighbourhood's plus the points of the columns
+    /// of particle i and of its material neighbours (`surface_fill.rs`) within re.
+    #[inline(never)]
+    fn add_fill_moment(&mut self, ctx: &StageContext, columns: &[Column], position: &[[f64; 2]], i: usize) {
+        let re = ctx.support_radius();
+        let l = ctx.lattice.spacing_m;
+        let material = columns.len();
+        self.filled_moment = self.moment;
+        let mut add = |column: Column, d: [f64; 2]| {
+            for step in 1..=column.count as usize {
+                let s = step as f64 * l;
+                let v = [d[0] + s * column.normal[0], d[1] + s * column.normal[1]];
+                let r2 = v[0] * v[0] + v[1] * v[1];
+                let w = crate::kernel::weight(r2.sqrt(), re);
+                if w > 0.0 {
+                    let s = w / r2;
+                    self.filled_moment[0] += s * v[0] * v[0];
+                    self.filled_moment[1] += s * v[0] * v[1];
+                    self.filled_moment[2] += s * v[1] * v[1];
+                }
+            }
+        };
+        add(columns[i], [0.0; 2]);
+        for &j in ctx.neighbours.neighbours(i) {
+            let j = j as usize;
+            if j < material && columns[j].count > 0 {
+                add(columns[j], ctx.space.delta(position[i], position[j]));
             }
         }
     }
@@ -152,6 +198,14 @@ impl GradientSums {
         match form {
             PressureGradient::MinPressure => [w[0] - min * d[0], w[1] - min * d[1]],
             PressureGradient::Symmetric => [w[0] + own_pressure * d[0], w[1] + own_pressure * d[1]],
+            PressureGradient::SymmetricFilled => {
+                let p = own_pressure;
+                let linear = [w[0] - p * d[0], w[1] - p * d[1]];
+                match try_corrected(linear, self.filled_moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
+                    Some(g) => [g[0] + 2.0 * p * d[0], g[1] + 2.0 * p * d[1]],
+                    None => [w[0] + p * d[0], w[1] + p * d[1]],
+                }
+            }
             PressureGradient::Corrected => {
                 let p = own_pressure;
                 let linear = corrected([w[0] - p * d[0], w[1] - p * d[1]], self.moment, gradient_coefficient);
@@ -201,13 +255,14 @@ pub fn correct_velocity_with_viscous(
     viscous: &FusedViscous,
     source: &[[f64; 2]],
     surface: Option<&[[f64; 2]]>,
+    fill: Option<&[Column]>,
     memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
     if viscous.uniform {
-        fused::<true>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, memory, out)
+        fused::<true>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, fill, memory, out)
     } else {
-        fused::<false>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, memory, out)
+        fused::<false>(ctx, form, position, pressure, dt_over_density, viscous, source, surface, fill, memory, out)
     }
 }
 
@@ -221,13 +276,15 @@ fn fused<const UNIFORM: bool>(
     viscous: &FusedViscous,
     source: &[[f64; 2]],
     surface: Option<&[[f64; 2]]>,
+    fill: Option<&[Column]>,
     memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment = matches!(form, PressureGradient::Corrected | PressureGradient::Consistent);
+    let with_moment =
+        matches!(form, PressureGradient::Corrected | PressureGradient::Consistent | PressureGradient::SymmetricFilled);
     let material = source.len();
     let (eta, mean, solid) = (viscous.viscosity, viscous.mean, viscous.solid_velocity);
     let memory = memory_chunks(memory, out.len());
@@ -253,6 +310,9 @@ fn fused<const UNIFORM: bool>(
             });
             if let Some(points) = surface {
                 sums.add_surface_points(ctx, points, i, pi, material);
+            }
+            if let Some(columns) = fill {
+                sums.add_fill_moment(ctx, columns, position, i);
             }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
             if let Some(m) = memory.as_deref_mut() {

@@ -7,6 +7,17 @@ use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
 use grainflow_solver::scene::{Scene, load_scene_file};
 use std::path::{Path, PathBuf};
 
+/// The free-surface scheme for layers that flow (docs/method.md, "Surface fill"): the
+/// kernel sum completed above the surface, the filled symmetric gradient, the tangential
+/// wall, no noise control, and μ(I) confined by the neighbourhood's mean pressure.
+pub const FREE_SURFACE_SCHEME: [&str; 5] = [
+    "numerics.surface_fill=true",
+    "numerics.pressure_gradient=\"symmetric_filled\"",
+    "numerics.wall_no_slip=\"tangential\"",
+    "physics.noise_control=\"none\"",
+    "numerics.confining_pressure=\"neighbourhood_mean\"",
+];
+
 /// Path of a file under the repository's `cases/`.
 pub fn case(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("cases").join(name)

@@ -109,6 +109,25 @@ fn free_surface_scheme_holds_the_incline_on_its_steady_profile() {
     assert!(e.mu_bulk < 0.01, "μ in the bulk off tan θ by {:.2} %", 100.0 * e.mu_bulk);
 }
 
+/// The free-surface scheme holds the 28° incline steady, where the paper's scheme runs
+/// away (1.78 m/s at 4.5 s against the analytic 1.41 m/s at this H/l = 10; particle
+/// shifting runs away at H/l = 15 by 8 s; docs/accuracy.md, "The steep incline"). The
+/// neighbourhood-mean confinement evens out the rows' alternating pressures that let a
+/// low row slip once μ saturates. Reference: the analytic profile of docs/method.md §8
+/// for θ = 28°; the bounds are criterion 2's: the depth-averaged speed drifts by under
+/// 1 % over the last 2 s of a 10 s run, and the velocity L2 error is at most 5 % (asked
+/// at H/l = 15; here at the coarser H/l = 10, a sixth of the cost). Measured: L2 4.1 %,
+/// drift +0.53 % (at H/l = 15: 2.0 %, +0.63 %).
+#[test]
+fn free_surface_scheme_holds_the_28_degree_incline_steady() {
+    let times = "probes.1.times_s=[8.0, 8.4, 8.8, 9.2, 9.6, 10.0]";
+    let mut extra = FREE_SURFACE_SCHEME.to_vec();
+    extra.extend_from_slice(&["numerics.particle_spacing_m=0.0029", "domain.max_m=[0.0464, 0.1]"]);
+    let e = incline_profile_errors("incline-28-free-surface", 28.0, 10.0, times, &extra);
+    assert!(e.drift.abs() < 0.01, "depth-averaged speed drifted {:+.2} % over 8–10 s", 100.0 * e.drift);
+    assert!(e.velocity_l2 < 0.05, "velocity L2 error {:.4} against the analytic profile", e.velocity_l2);
+}
+
 /// Runs the incline at H/l = 10 to `end_s` at θ = `theta_deg` with the late profile
 /// probe sampled at `times` and checks the profile averaged over those samples against
 /// the analytic one: velocity L2 under 10 %, pressure slope and bulk μ within 5 %.
@@ -129,6 +148,9 @@ struct InclineErrors {
     pressure_slope: f64,
     /// |mean μ below 0.7 H − tan θ| / tan θ.
     mu_bulk: f64,
+    /// Depth-averaged speed (particle-weighted over the bins) at the last sampled time
+    /// over that at the first, minus 1.
+    drift: f64,
 }
 
 /// Runs the incline case to `end_s` at θ = `theta_deg` with the late profile probe
@@ -145,6 +167,13 @@ fn incline_profile_errors(label: &str, theta_deg: f64, end_s: f64, times: &str, 
     let (h, rows) = read_csv(&dir.join("probes/profile_late.csv"));
     let (cy, cu, cp, cmu) =
         (column(&h, "y_m"), column(&h, "u_m_s"), column(&h, "pressure_pa"), column(&h, "friction_mu"));
+    let (ct, cn) = (column(&h, "time_s"), column(&h, "count"));
+    let depth_averaged = |t: f64| {
+        let at: Vec<_> = rows.iter().filter(|r| r[ct] == t).collect();
+        at.iter().map(|r| r[cn] * r[cu]).sum::<f64>() / at.iter().map(|r| r[cn]).sum::<f64>()
+    };
+    let (first, last) = (rows[0][ct], rows[rows.len() - 1][ct]);
+    let drift = depth_averaged(last) / depth_averaged(first) - 1.0;
 
     let theta: f64 = theta_deg.to_radians();
     let analytic = |y: f64| analytic_speed(theta_deg, y);
@@ -181,10 +210,11 @@ fn incline_profile_errors(label: &str, theta_deg: f64, end_s: f64, times: &str, 
         velocity_l2: l2,
         pressure_slope: (-slope - expected).abs() / expected,
         mu_bulk: (mu_bulk - theta.tan()).abs() / theta.tan(),
+        drift,
     };
     println!(
-        "{label}: velocity L2 error {:.4}, pressure slope {:.4}, bulk μ {:.4} against the analytic profile",
-        e.velocity_l2, e.pressure_slope, e.mu_bulk
+        "{label}: velocity L2 error {:.4}, pressure slope {:.4}, bulk μ {:.4} against the analytic profile, drift {:+.4}",
+        e.velocity_l2, e.pressure_slope, e.mu_bulk, e.drift
     );
     e
 }

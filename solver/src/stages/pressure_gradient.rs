@@ -1,12 +1,14 @@
 //! Pressure gradient of the corrector (Eqs. 5, 8): the Koshizuka–Oka form with
 //! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster), the
-//! symmetric (p_i + p_j) form, or the min-pressure form with its linear part corrected
-//! to first-order consistency (exact for a linear pressure field on any arrangement);
+//! symmetric (p_i + p_j) form, alone or with its linear part corrected by the moment
+//! matrix the surface fill's columns complete, or the min-pressure form with its linear
+//! part corrected to first-order consistency (exact for a linear pressure field on any
+//! arrangement);
 //! optionally fused with the explicit viscous term (`explicit_corrector`) in one pass.
 
 use super::StageContext;
 use super::moment::{corrected, try_corrected};
-use super::surface_fill::Column;
+use super::surface_fill::{Column, column_points};
 use crate::neighbours::CHUNK;
 use crate::pairs::{Pair, for_each_gradient_pair};
 use crate::scene::{PressureGradient, ViscosityMean};
@@ -137,9 +139,7 @@ impl GradientSums {
         let material = columns.len();
         self.filled_moment = self.moment;
         let mut add = |column: Column, d: [f64; 2]| {
-            for step in 1..=column.count as usize {
-                let s = step as f64 * l;
-                let v = [d[0] + s * column.normal[0], d[1] + s * column.normal[1]];
+            for v in column_points(column, d, l) {
                 let r2 = v[0] * v[0] + v[1] * v[1];
                 let w = crate::kernel::weight(r2.sqrt(), re);
                 if w > 0.0 {

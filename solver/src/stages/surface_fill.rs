@@ -104,13 +104,16 @@ pub fn complete(
 
 /// Σ_k w(|d + k l ν|) over the points of a column whose owner is at `d` from the particle.
 fn column_weight(column: Column, d: [f64; 2], l: f64, re: f64) -> f64 {
-    (1..=column.count as usize)
-        .map(|step| {
-            let s = step as f64 * l;
-            let (x, y) = (d[0] + s * column.normal[0], d[1] + s * column.normal[1]);
-            weight((x * x + y * y).sqrt(), re)
-        })
-        .sum()
+    column_points(column, d, l).map(|[x, y]| weight((x * x + y * y).sqrt(), re)).sum()
+}
+
+/// The offsets d + k l ν (m) from a particle of the points of a column whose owner is at
+/// `d` from it, k = 1 … count.
+pub fn column_points(column: Column, d: [f64; 2], l: f64) -> impl Iterator<Item = [f64; 2]> {
+    (1..=column.count as usize).map(move |step| {
+        let s = step as f64 * l;
+        [d[0] + s * column.normal[0], d[1] + s * column.normal[1]]
+    })
 }
 
 #[cfg(test)]

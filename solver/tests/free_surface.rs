@@ -1,8 +1,9 @@
 //! Free surfaces that carry their weight: a granular layer at rest on a flat bed with the
 //! free-surface treatments (continuity number density with density diffusion, consistent
 //! pressure gradient, tangential no-slip wall; docs/method.md, "Free-surface treatments"),
-//! against hydrostatics, and the paper's own scheme and the surface fill (the kernel sum
-//! completed above the surface, with the symmetric gradient) beside it; the shipped water dam-break
+//! against hydrostatics, and the paper's own scheme and the free-surface scheme for flowing
+//! layers (the kernel sum completed above the surface, the filled symmetric gradient;
+//! `common::FREE_SURFACE_SCHEME`) beside it; the shipped water dam-break
 //! in its tank and against Koshizuka & Oka's experiment; the a = 0.5 column's plateau;
 //! the a = 1.25 column's summit with the full-stress viscous operator and with the surface
 //! fill.

@@ -80,8 +80,6 @@ struct GradientSums {
     weighted: [f64; 2],
     direction: [f64; 2],
     moment: [f64; 3],
-    /// The moment matrix with the surface fill's columns added (`symmetric_filled`).
-    filled_moment: [f64; 3],
     min_pressure: f64,
     reference: Option<[f64; 2]>,
 }
@@ -89,14 +87,7 @@ struct GradientSums {
 impl GradientSums {
     #[inline(always)]
     fn new(own_pressure: f64, reference: Option<[f64; 2]>) -> Self {
-        Self {
-            weighted: [0.0; 2],
-            direction: [0.0; 2],
-            moment: [0.0; 3],
-            filled_moment: [0.0; 3],
-            min_pressure: own_pressure,
-            reference,
-        }
+        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure, reference }
     }
 
     /// Adds the surface points (p = 0) of particle i and of its material neighbours
@@ -130,23 +121,23 @@ impl GradientSums {
         }
     }
 
-    /// Sets the filled moment matrix: the neighbourhood's plus the points of the columns
-    /// of particle i and of its material neighbours (`surface_fill.rs`) within re.
+    /// Adds to the moment matrix the points of the columns of particle i and of its
+    /// material neighbours (`surface_fill.rs`) within re: the filled matrix that
+    /// `symmetric_filled`, the only form that reads the columns, corrects by.
     #[inline(never)]
     fn add_fill_moment(&mut self, ctx: &StageContext, columns: &[Column], position: &[[f64; 2]], i: usize) {
         let re = ctx.support_radius();
         let l = ctx.lattice.spacing_m;
         let material = columns.len();
-        self.filled_moment = self.moment;
         let mut add = |column: Column, d: [f64; 2]| {
             for v in column_points(column, d, l) {
                 let r2 = v[0] * v[0] + v[1] * v[1];
                 let w = crate::kernel::weight(r2.sqrt(), re);
                 if w > 0.0 {
                     let s = w / r2;
-                    self.filled_moment[0] += s * v[0] * v[0];
-                    self.filled_moment[1] += s * v[0] * v[1];
-                    self.filled_moment[2] += s * v[1] * v[1];
+                    self.moment[0] += s * v[0] * v[0];
+                    self.moment[1] += s * v[0] * v[1];
+                    self.moment[2] += s * v[1] * v[1];
                 }
             }
         };
@@ -201,7 +192,7 @@ impl GradientSums {
             PressureGradient::SymmetricFilled => {
                 let p = own_pressure;
                 let linear = [w[0] - p * d[0], w[1] - p * d[1]];
-                match try_corrected(linear, self.filled_moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
+                match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
                     Some(g) => [g[0] + 2.0 * p * d[0], g[1] + 2.0 * p * d[1]],
                     None => [w[0] + p * d[0], w[1] + p * d[1]],
                 }

@@ -280,4 +280,11 @@ fn surface_fill_errors_name_their_key() {
         ["numerics.surface_fill=true".to_string(), "numerics.pressure_gradient=\"symmetric_filled\"".to_string()];
     load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
         .unwrap_or_else(|e| panic!("symmetric_filled with the surface fill is valid: {e}"));
+    let e = errors_with(&["numerics.pressure_gradient=\"symmetric_ghost\""]);
+    assert_names(&e, "numerics.pressure_gradient", "ghost");
+    assert_names(&e, "numerics.pressure_gradient", "surface_fill");
+    let overrides =
+        ["numerics.surface_fill=true".to_string(), "numerics.pressure_gradient=\"symmetric_ghost\"".to_string()];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("symmetric_ghost with the surface fill is valid: {e}"));
 }

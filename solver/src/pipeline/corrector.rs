@@ -15,7 +15,10 @@ impl Simulation {
         let pressure = &self.state.pressure;
         // The consistent form remembers each particle's last gradient.
         let surface = self.plan.runs(super::Stage::SurfacePoints).then_some(&self.surface_points[..]);
-        let fill = (form == PressureGradient::SymmetricFilled).then_some(&self.fill_columns[..]);
+        let g = self.gravity.unwrap_or([0.0; 2]);
+        let fill_view =
+            pressure_gradient::Fill { columns: &self.fill_columns, weight_pa_m: [-density * g[0], -density * g[1]] };
+        let fill = form.reads_fill().then_some(&fill_view);
         let memory = (form == PressureGradient::Consistent).then(|| {
             self.pressure_gradient_memory.resize(material, [0.0; 2]);
             &mut self.pressure_gradient_memory[..]

@@ -140,12 +140,31 @@ pub enum PressureGradient {
     /// where the form is the symmetric one, and the sheared bulk's own moment matrix, where
     /// the linear part is made exact.
     SymmetricFilled,
+    /// `symmetric_filled` with the surface fill's columns as ghost particles in every sum:
+    /// point k of a column lies (k − ½) l above the surface plane half a spacing above
+    /// its owner and carries the hydrostatic pressure continued across it, −(k − ½) l
+    /// max(0, −ρ g·ν) (ν the column's outward normal). The neighbourhood of a surface
+    /// particle is then complete, its one-sided part vanishes under a flat surface, and
+    /// the ghosts hold the surface at p = 0 on the plane instead.
+    SymmetricGhost,
     /// Min-pressure form with its linear part multiplied by the inverse moment matrix.
     Corrected,
     /// (p_j − p_i) multiplied by the inverse moment matrix, with no repulsive part: exact
     /// for a linear pressure field on any arrangement, free surfaces included (min-pressure
     /// form where the neighbourhood is too one-sided to invert).
     Consistent,
+}
+
+impl PressureGradient {
+    /// The form reads the moment matrix Σ w r⊗r/r² of the neighbourhood.
+    pub fn reads_moment(self) -> bool {
+        matches!(self, Self::Corrected | Self::Consistent | Self::SymmetricFilled | Self::SymmetricGhost)
+    }
+
+    /// The form reads the surface fill's columns (`numerics.surface_fill`).
+    pub fn reads_fill(self) -> bool {
+        matches!(self, Self::SymmetricFilled | Self::SymmetricGhost)
+    }
 }
 
 /// What a no-slip wall's solid particles carry into the viscous and strain-rate operators.

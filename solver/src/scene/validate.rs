@@ -243,12 +243,14 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
              the continuity density reads no kernel sum",
         );
     }
-    if n.pressure_gradient == crate::scene::PressureGradient::SymmetricFilled && !n.surface_fill {
-        c.fail(
-            "numerics.pressure_gradient",
-            "symmetric_filled corrects by the moment matrix completed by the surface fill's columns; \
-             it needs numerics.surface_fill = true",
-        );
+    if n.pressure_gradient.reads_fill() && !n.surface_fill {
+        let reads = match n.pressure_gradient {
+            crate::scene::PressureGradient::SymmetricGhost => {
+                "symmetric_ghost sums the surface fill's columns as ghost particles"
+            }
+            _ => "symmetric_filled corrects by the moment matrix completed by the surface fill's columns",
+        };
+        c.fail("numerics.pressure_gradient", format!("{reads}; it needs numerics.surface_fill = true"));
     }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);

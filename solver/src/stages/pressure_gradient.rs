@@ -1,7 +1,8 @@
 //! Pressure gradient of the corrector (Eqs. 5, 8): the Koshizuka–Oka form with
 //! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster), the
-//! symmetric (p_i + p_j) form, alone or with its linear part corrected by the moment
-//! matrix the surface fill's columns complete, or the min-pressure form with its linear
+//! symmetric (p_i + p_j) form, alone, with its linear part corrected by the moment
+//! matrix the surface fill's columns complete, or summed over the fill's columns as ghost
+//! particles at the hydrostatic pressure continued across the surface, or the min-pressure form with its linear
 //! part corrected to first-order consistency (exact for a linear pressure field on any
 //! arrangement);
 //! optionally fused with the explicit viscous term (`explicit_corrector`) in one pass.
@@ -19,6 +20,14 @@ use rayon::prelude::*;
 /// corrected (a particle on a flat free surface has 0.5, a block's corner 0.25).
 pub const CONSISTENT_MIN_EIGENVALUE: f64 = 0.2;
 
+/// The surface fill's columns as the gradient reads them.
+pub struct Fill<'a> {
+    pub columns: &'a [Column],
+    /// −ρ g (Pa/m): the hydrostatic pressure's growth per metre of depth is its
+    /// component along the outward normal (`symmetric_ghost`'s ghost pressures).
+    pub weight_pa_m: [f64; 2],
+}
+
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
 pub fn correct_velocity(
     ctx: &StageContext,
@@ -27,15 +36,14 @@ pub fn correct_velocity(
     pressure: &[f64],
     dt_over_density: f64,
     surface: Option<&[[f64; 2]]>,
-    fill: Option<&[Column]>,
+    fill: Option<&Fill>,
     memory: Option<&mut [[f64; 2]]>,
     velocity: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment =
-        matches!(form, PressureGradient::Corrected | PressureGradient::Consistent | PressureGradient::SymmetricFilled);
+    let with_moment = form.reads_moment();
     let material = velocity.len();
     let memory = memory_chunks(memory, material);
     velocity.par_chunks_mut(CHUNK).zip(memory).enumerate().for_each(|(c, (chunk, mut memory))| {
@@ -50,8 +58,8 @@ pub fn correct_velocity(
             if let Some(points) = surface {
                 sums.add_surface_points(ctx, points, i, pi, material);
             }
-            if let Some(columns) = fill {
-                sums.add_fill_moment(ctx, columns, position, i);
+            if let Some(fill) = fill {
+                sums.add_fill(ctx, fill, position, i, form);
             }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
             if let Some(m) = memory.as_deref_mut() {
@@ -121,16 +129,25 @@ impl GradientSums {
         }
     }
 
-    /// Adds to the moment matrix the points of the columns of particle i and of its
-    /// material neighbours (`surface_fill.rs`) within re: the filled matrix that
-    /// `symmetric_filled`, the only form that reads the columns, corrects by.
+    /// Adds the points of the columns of particle i and of its material neighbours
+    /// (`surface_fill.rs`) within re: to the moment matrix alone for `symmetric_filled`
+    /// (the filled matrix it corrects by); for `symmetric_ghost` to every sum, as ghost
+    /// particles at the hydrostatic pressure continued across the surface plane half a
+    /// spacing above their owner: point k of a column of outward normal ν lies (k − ½) l
+    /// above that plane and carries −(k − ½) l max(0, −ρ g·ν), a tension that makes the
+    /// field seen across the surface the linear one with p = 0 on the plane. The ghost
+    /// pressures are set by geometry alone: an owner's pressure noise does not reach them.
     #[inline(never)]
-    fn add_fill_moment(&mut self, ctx: &StageContext, columns: &[Column], position: &[[f64; 2]], i: usize) {
+    fn add_fill(&mut self, ctx: &StageContext, fill: &Fill, position: &[[f64; 2]], i: usize, form: PressureGradient) {
         let re = ctx.support_radius();
         let l = ctx.lattice.spacing_m;
+        let (columns, weight) = (fill.columns, fill.weight_pa_m);
         let material = columns.len();
+        let ghosts = form == PressureGradient::SymmetricGhost;
         let mut add = |column: Column, d: [f64; 2]| {
-            for v in column_points(column, d, l) {
+            // The pressure gained per spacing of depth along −ν.
+            let per_spacing = (weight[0] * column.normal[0] + weight[1] * column.normal[1]).max(0.0) * l;
+            for (k, v) in column_points(column, d, l).enumerate() {
                 let r2 = v[0] * v[0] + v[1] * v[1];
                 let w = crate::kernel::weight(r2.sqrt(), re);
                 if w > 0.0 {
@@ -138,6 +155,13 @@ impl GradientSums {
                     self.moment[0] += s * v[0] * v[0];
                     self.moment[1] += s * v[0] * v[1];
                     self.moment[2] += s * v[1] * v[1];
+                    if ghosts {
+                        let ghost = -(k as f64 + 0.5) * per_spacing;
+                        self.weighted[0] += s * ghost * v[0];
+                        self.weighted[1] += s * ghost * v[1];
+                        self.direction[0] += s * v[0];
+                        self.direction[1] += s * v[1];
+                    }
                 }
             }
         };
@@ -189,7 +213,7 @@ impl GradientSums {
         match form {
             PressureGradient::MinPressure => [w[0] - min * d[0], w[1] - min * d[1]],
             PressureGradient::Symmetric => [w[0] + own_pressure * d[0], w[1] + own_pressure * d[1]],
-            PressureGradient::SymmetricFilled => {
+            PressureGradient::SymmetricFilled | PressureGradient::SymmetricGhost => {
                 let p = own_pressure;
                 let linear = [w[0] - p * d[0], w[1] - p * d[1]];
                 match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
@@ -246,7 +270,7 @@ pub fn correct_velocity_with_viscous(
     viscous: &FusedViscous,
     source: &[[f64; 2]],
     surface: Option<&[[f64; 2]]>,
-    fill: Option<&[Column]>,
+    fill: Option<&Fill>,
     memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
@@ -267,15 +291,14 @@ fn fused<const UNIFORM: bool>(
     viscous: &FusedViscous,
     source: &[[f64; 2]],
     surface: Option<&[[f64; 2]]>,
-    fill: Option<&[Column]>,
+    fill: Option<&Fill>,
     memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
     let re = ctx.support_radius();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
-    let with_moment =
-        matches!(form, PressureGradient::Corrected | PressureGradient::Consistent | PressureGradient::SymmetricFilled);
+    let with_moment = form.reads_moment();
     let material = source.len();
     let (eta, mean, solid) = (viscous.viscosity, viscous.mean, viscous.solid_velocity);
     let memory = memory_chunks(memory, out.len());
@@ -302,8 +325,8 @@ fn fused<const UNIFORM: bool>(
             if let Some(points) = surface {
                 sums.add_surface_points(ctx, points, i, pi, material);
             }
-            if let Some(columns) = fill {
-                sums.add_fill_moment(ctx, columns, position, i);
+            if let Some(fill) = fill {
+                sums.add_fill(ctx, fill, position, i, form);
             }
             let g = sums.gradient(form, pressure[i], gradient_coefficient);
             if let Some(m) = memory.as_deref_mut() {

@@ -387,15 +387,23 @@ fn column_law() -> (f64, f64) {
 /// summit at least 5 points of error nearer the experiment, and the runout stays within
 /// the 5 % of the law the issue asks to keep; the released faces run without tripping a
 /// guard (the fill's cap exists because they did). Measured: summit 0.0251 m (−42.7 %) →
-/// 0.0291 m (−33.6 %); runout 0.1025 m (+2.5 %) for both.
+/// 0.0291 m (−33.6 %); runout 0.1025 m (+2.5 %) for both. With the fill's ghost
+/// pressures (`symmetric_ghost`) the summit rises further, at least 10 points of error
+/// nearer the experiment than the paper's scheme, but the runout grows: it is held to
+/// 25 % of the law, not the 5 % the issue asks (docs/accuracy.md, "Ghost pressures on the
+/// column"). Measured: summit 0.0321 m (−26.6 %), runout 0.1225 m (+22.5 %).
 #[test]
 fn surface_fill_raises_the_columns_summit_and_keeps_its_runout() {
-    let (paper, filled) = std::thread::scope(|s| {
+    let (paper, filled, ghost) = std::thread::scope(|s| {
         let paper = s.spawn(|| column_deposit(&[], "column_paper"));
         let filled = s.spawn(|| {
             column_deposit(&["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric\""], "column_fill")
         });
-        (paper.join().unwrap(), filled.join().unwrap())
+        let ghost = s.spawn(|| {
+            let ghost = ["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric_ghost\""];
+            column_deposit(&ghost, "column_ghost")
+        });
+        (paper.join().unwrap(), filled.join().unwrap(), ghost.join().unwrap())
     });
     let (law_summit, law_runout) = column_law();
     let error = |summit: f64| summit / law_summit - 1.0;
@@ -410,6 +418,9 @@ fn surface_fill_raises_the_columns_summit_and_keeps_its_runout() {
     );
     assert!(error(filled.1).abs() <= error(paper.1).abs() - 0.05, "summit {:.4} -> {:.4} m", paper.1, filled.1);
     assert!((filled.0 / law_runout - 1.0).abs() <= 0.05, "runout {:.4} m against {law_runout:.4} m", filled.0);
+    println!("ghosts: summit {:.4} m ({:+.1} %), runout {:.4} m", ghost.1, 100.0 * error(ghost.1), ghost.0);
+    assert!(error(ghost.1).abs() <= error(paper.1).abs() - 0.10, "ghosts: summit {:.4} -> {:.4} m", paper.1, ghost.1);
+    assert!((ghost.0 / law_runout - 1.0).abs() <= 0.25, "ghosts: runout {:.4} m against {law_runout:.4} m", ghost.0);
 }
 
 /// The paper's column (a = 1.25, `cases/column_collapse.toml`) with the treatments and

@@ -1,11 +1,11 @@
 //! Pressure gradient of the corrector (Eqs. 5, 8): the Koshizuka–Oka form with
-//! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster), the
-//! symmetric (p_i + p_j) form, alone, with its linear part corrected by the moment
-//! matrix the surface fill's columns complete, or summed over the fill's columns as ghost
-//! particles at the hydrostatic pressure continued across the surface, or the min-pressure form with its linear
-//! part corrected to first-order consistency (exact for a linear pressure field on any
-//! arrangement);
-//! optionally fused with the explicit viscous term (`explicit_corrector`) in one pass.
+//! p̂_i = min over the neighbourhood (always repulsive, so particles do not cluster); the
+//! symmetric (p_i + p_j) form, alone, with its linear part corrected by the moment matrix
+//! the surface fill's columns complete, or with those columns also summed as ghost
+//! particles at the hydrostatic pressure continued across the surface; or the
+//! min-pressure form with its linear part corrected to first-order consistency (exact for
+//! a linear pressure field on any arrangement). Optionally fused with the explicit
+//! viscous term (`explicit_corrector`) in one pass.
 
 use super::StageContext;
 use super::moment::{corrected, try_corrected};

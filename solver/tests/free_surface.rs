@@ -3,10 +3,11 @@
 //! pressure gradient, tangential no-slip wall; docs/method.md, "Free-surface treatments"),
 //! against hydrostatics, and the paper's own scheme and the free-surface scheme for flowing
 //! layers (the kernel sum completed above the surface, the filled symmetric gradient;
-//! `common::FREE_SURFACE_SCHEME`) beside it; the shipped water dam-break
-//! in its tank and against Koshizuka & Oka's experiment; the a = 0.5 column's plateau;
-//! the a = 1.25 column's summit with the full-stress viscous operator and with the surface
-//! fill.
+//! `common::FREE_SURFACE_SCHEME`) beside it, and that scheme with the fill's ghost
+//! pressures (`symmetric_ghost`); the shipped water dam-break in its tank and against
+//! Koshizuka & Oka's experiment; the a = 0.5 column's plateau; the a = 1.25 column's
+//! summit with the full-stress viscous operator, with the surface fill and with its ghost
+//! pressures.
 
 mod common;
 use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};

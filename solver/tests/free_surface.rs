@@ -142,10 +142,9 @@ fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
     std::thread::scope(|s| {
         for l in [0.0029, 0.00145] {
             s.spawn(move || {
-                let (below, top_excess, bed, rise) = filled_layer_errors(l, &FREE_SURFACE_SCHEME);
-                println!(
-                    "l = {l}: below the top {below:.4}, top layer {top_excess:+.3} ρgl, bed {bed:.4}, rise {rise:.3} l"
-                );
+                let e = filled_layer_errors(l, &FREE_SURFACE_SCHEME);
+                println!("l = {l}: {e:?}");
+                let LayerErrors { below, top_excess, bed, rise, .. } = e;
                 assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.2} %", below * 100.0);
                 assert!(top_excess.abs() < 0.25, "l = {l}: top layer off by {top_excess:.3} of a layer's weight");
                 assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
@@ -165,7 +164,11 @@ fn surface_fill_keeps_the_layer_under_the_surface_hydrostatic() {
 /// rise −0.015 l). At H/l = 20 the second layer sits 2.0 % under hydrostatic (worst
 /// particle 2.001 %: the 2 % is missed there by a hair, so that spacing is held
 /// to 2.5 %), the top layer −0.004 ρ g l, bed 0.15 %, rise −0.026 l, the layer's own
-/// settlement under its weight at c0 = 10 m/s.
+/// settlement under its weight at c0 = 10 m/s. Against the overburden (the weight of the
+/// material above, `LayerErrors`) the rows under the top layer are within 0.95 % and
+/// 0.80 % (asserted under 2 %), and the top layer carries +0.015 and +0.022 ρ g l, 3.1 %
+/// and 4.5 % of its own half-layer weight: the settlement's weight, which its kernel sum
+/// reads from the compressed rows under it (the fill's columns sit at the rest spacing).
 #[test]
 fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
     let mut scheme = FREE_SURFACE_SCHEME;
@@ -173,10 +176,18 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
     std::thread::scope(|s| {
         for (l, bound) in [(0.0029, 0.02), (0.00145, 0.025)] {
             s.spawn(move || {
-                let (below, top_excess, bed, rise) = filled_layer_errors(l, &scheme);
-                println!(
-                    "ghosts, l = {l}: below the top {below:.5}, top layer {top_excess:+.4} ρgl, bed {bed:.4}, rise {rise:.3} l"
+                let e = filled_layer_errors(l, &scheme);
+                println!("ghosts, l = {l}: {e:?}");
+                let LayerErrors { below, top_excess, below_overburden, top_excess_overburden, bed, rise } = e;
+                // Against the weight of the material above (y₀ the start height) every
+                // particle under the top layer meets the 2 % at both spacings; the
+                // top layer then carries the settlement's weight as well (not asserted).
+                assert!(
+                    below_overburden < 0.02,
+                    "l = {l}: worst error against the overburden {:.3} %",
+                    below_overburden * 100.0
                 );
+                println!("ghosts, l = {l}: top layer against its overburden {top_excess_overburden:+.4} ρgl");
                 assert!(below < bound, "l = {l}: worst pressure error under the top layer {:.3} %", below * 100.0);
                 // 2 % of the top layer's own hydrostatic pressure, half a layer's weight.
                 assert!(top_excess.abs() < 0.01, "l = {l}: top layer off by {top_excess:.4} of a layer's weight");
@@ -187,31 +198,59 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
     });
 }
 
-/// The layer at rest with a free-surface scheme at spacing `l`, to 0.5 s: (worst relative
-/// pressure error under the top layer, the top layer's worst signed error in layer
-/// weights ρ g l, worst relative bed error, the top particle's rise in spacings).
-fn filled_layer_errors(l: f64, scheme: &[&str]) -> (f64, f64, f64, f64) {
+/// Errors of a layer at rest, against two references: hydrostatics ρ g (H − y) in the
+/// positions where the particles stand (H the lattice's surface, the initial top particle
+/// + l/2), and the overburden ρ g (H − y₀), the weight of the material above a particle,
+/// with y₀ the height it started at. A weakly compressible layer settles under its weight
+/// (strain g (H − y) / c0², 0.026 l at the surface at H/l = 20 and c0 = 10 m/s), so the
+/// first reads each particle as carrying the weight of that settlement too; the second is
+/// the pressure momentum balance asks for whatever the compression.
+#[derive(Debug, Clone, Copy)]
+struct LayerErrors {
+    /// Worst relative error under the top layer, in the positions where the particles stand.
+    below: f64,
+    /// The top layer's worst signed error in layer weights ρ g l, in the same positions.
+    top_excess: f64,
+    /// Worst relative error under the top layer against the overburden.
+    below_overburden: f64,
+    /// The top layer's worst signed error against the overburden, in layer weights.
+    top_excess_overburden: f64,
+    /// Worst relative bed (wall) error; the walls do not move, so one figure serves both.
+    bed: f64,
+    /// The top particle's rise in spacings.
+    rise: f64,
+}
+
+/// The layer at rest with a free-surface scheme at spacing `l`, to 0.5 s.
+fn filled_layer_errors(l: f64, scheme: &[&str]) -> LayerErrors {
     let mut sim = layer_at_rest(l, scheme);
     let m = sim.state.material_count;
     let top = |s: &Simulation| (0..m).map(|i| s.state.position[i][1]).fold(f64::MIN, f64::max);
     let (surface, top_before) = (top(&sim) + 0.5 * l, top(&sim));
+    let mut start_height = vec![0.0; m];
+    for i in 0..m {
+        start_height[sim.state.id[i] as usize] = sim.state.position[i][1];
+    }
     while sim.state.time_s < 0.5 - 1e-9 {
         sim.step(None).expect("layer at rest with the surface fill");
     }
     let st = &sim.state;
-    let expected = |i: usize| RHO * G * (surface - st.position[i][1]);
-    let top_layer = |i: usize| st.position[i][1] > surface - l;
-    let below = (0..m).filter(|&i| !top_layer(i)).map(|i| (st.pressure[i] - expected(i)).abs() / expected(i));
     let layer_weight = RHO * G * l;
-    let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
+    let worst = |expected: &dyn Fn(usize) -> f64| {
+        let top_layer = |i: usize| expected(i) < layer_weight;
+        let below = (0..m).filter(|&i| !top_layer(i)).map(|i| (st.pressure[i] - expected(i)).abs() / expected(i));
+        let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
+        (below.fold(0.0, f64::max), top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a }))
+    };
+    let (below, top_excess) = worst(&|i| RHO * G * (surface - st.position[i][1]));
+    let (below_overburden, top_excess_overburden) = worst(&|i| RHO * G * (surface - start_height[st.id[i] as usize]));
     let walls = (m..st.len()).filter(|&i| st.kind[i] == ParticleKind::Wall && st.position[i][1] > -l);
-    let bed = walls.map(|i| (st.pressure[i] - expected(i)).abs() / expected(i)).fold(0.0, f64::max);
-    (
-        below.fold(0.0, f64::max),
-        top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a }),
-        bed,
-        (top(&sim) - top_before) / l,
-    )
+    let bed = walls
+        .map(|i| {
+            (st.pressure[i] - RHO * G * (surface - st.position[i][1])).abs() / (RHO * G * (surface - st.position[i][1]))
+        })
+        .fold(0.0, f64::max);
+    LayerErrors { below, top_excess, below_overburden, top_excess_overburden, bed, rise: (top(&sim) - top_before) / l }
 }
 
 /// The shipped water dam-break (`cases/water_dam_break.toml`: a 0.25 m × 0.5 m column,

@@ -199,12 +199,13 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
 }
 
 /// Errors of a layer at rest, against two references: hydrostatics ρ g (H − y) in the
-/// positions where the particles stand (H the lattice's surface, the initial top particle
-/// + l/2), and the overburden ρ g (H − y₀), the weight of the material above a particle,
-/// with y₀ the height it started at. A weakly compressible layer settles under its weight
-/// (strain g (H − y) / c0², 0.026 l at the surface at H/l = 20 and c0 = 10 m/s), so the
-/// first reads each particle as carrying the weight of that settlement too; the second is
-/// the pressure momentum balance asks for whatever the compression.
+/// positions where the particles stand (H the lattice's surface, half a spacing above the
+/// initial top particle), and the overburden ρ g (H − y₀), the weight of the material
+/// above a particle, with y₀ the height it started at. A weakly compressible layer settles
+/// under its weight (its strain g (H − y) / c0² adds up to 0.026 l at the surface at
+/// H/l = 20 and c0 = 10 m/s), so the first reads each particle as carrying the weight of
+/// that settlement too; the second is the pressure momentum balance asks for whatever the
+/// compression.
 #[derive(Debug, Clone, Copy)]
 struct LayerErrors {
     /// Worst relative error under the top layer, in the positions where the particles stand.

@@ -243,14 +243,11 @@ fn filled_layer_errors(l: f64, scheme: &[&str]) -> LayerErrors {
         let top_excess = (0..m).filter(|&i| top_layer(i)).map(|i| (st.pressure[i] - expected(i)) / layer_weight);
         (below.fold(0.0, f64::max), top_excess.fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a }))
     };
-    let (below, top_excess) = worst(&|i| RHO * G * (surface - st.position[i][1]));
+    let hydrostatic = |i: usize| RHO * G * (surface - st.position[i][1]);
+    let (below, top_excess) = worst(&hydrostatic);
     let (below_overburden, top_excess_overburden) = worst(&|i| RHO * G * (surface - start_height[st.id[i] as usize]));
     let walls = (m..st.len()).filter(|&i| st.kind[i] == ParticleKind::Wall && st.position[i][1] > -l);
-    let bed = walls
-        .map(|i| {
-            (st.pressure[i] - RHO * G * (surface - st.position[i][1])).abs() / (RHO * G * (surface - st.position[i][1]))
-        })
-        .fold(0.0, f64::max);
+    let bed = walls.map(|i| (st.pressure[i] - hydrostatic(i)).abs() / hydrostatic(i)).fold(0.0, f64::max);
     LayerErrors { below, top_excess, below_overburden, top_excess_overburden, bed, rise: (top(&sim) - top_before) / l }
 }
 

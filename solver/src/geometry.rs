@@ -1,9 +1,9 @@
 //! Discretisation of a scene's geometry on the particle lattice: solids (walls, gates)
 //! into wall and ghost particles, blocks into material particles.
 //!
-//! Lattice points sit at `domain.min + (i + ½, j + ½) l`, so a wall surface placed on a
-//! lattice line lies half a spacing from both its wall particles and the first material
-//! particles.
+//! Lattice points sit at `origin + (i + ½, j + ½) l` (`lattice_origin`), so a wall surface
+//! placed on a lattice line lies half a spacing from both its wall particles and the first
+//! material particles.
 
 use crate::scene::{Block, Scene, Side};
 use crate::stages::wall_motion::Pose;
@@ -206,12 +206,20 @@ pub struct Discretised {
     pub wall_count: usize,
 }
 
-fn lattice_index(min: f64, l: f64, x: f64) -> i64 {
-    ((x - min) / l - 0.5).round() as i64
+/// The point the particle lattice is laid from: the origin, so that a face a whole number
+/// of spacings from it (an incline's bed at y = 0, a column's axis at x = 0) lies on a
+/// lattice line at every spacing, wherever the domain's edges are; along a periodic x the
+/// domain's edge, so that the period holds whole columns.
+pub fn lattice_origin(scene: &Scene) -> [f64; 2] {
+    [if scene.physics.periodic_x { scene.domain.min_m[0] } else { 0.0 }, 0.0]
 }
 
-fn lattice_coord(min: f64, l: f64, i: i64) -> f64 {
-    min + (i as f64 + 0.5) * l
+fn lattice_index(origin: f64, l: f64, x: f64) -> i64 {
+    ((x - origin) / l - 0.5).round() as i64
+}
+
+fn lattice_coord(origin: f64, l: f64, i: i64) -> f64 {
+    origin + (i as f64 + 0.5) * l
 }
 
 fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
@@ -256,16 +264,17 @@ impl Block {
 pub fn lattice_points_in_block(scene: &Scene, block: &Block) -> Vec<[f64; 2]> {
     let l = scene.numerics.particle_spacing_m;
     let d = &scene.domain;
+    let o = lattice_origin(scene);
     let (lo, hi) = block.bounds();
     if !(lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite()) {
         return Vec::new();
     }
-    let (i0, i1) = (lattice_index(d.min_m[0], l, lo[0]) - 1, lattice_index(d.min_m[0], l, hi[0]) + 1);
-    let (j0, j1) = (lattice_index(d.min_m[1], l, lo[1]) - 1, lattice_index(d.min_m[1], l, hi[1]) + 1);
+    let (i0, i1) = (lattice_index(o[0], l, lo[0]) - 1, lattice_index(o[0], l, hi[0]) + 1);
+    let (j0, j1) = (lattice_index(o[1], l, lo[1]) - 1, lattice_index(o[1], l, hi[1]) + 1);
     let mut points = Vec::new();
     for j in j0..=j1 {
         for i in i0..=i1 {
-            let p = [lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)];
+            let p = [lattice_coord(o[0], l, i), lattice_coord(o[1], l, j)];
             let inside_domain = p[0] > d.min_m[0] && p[0] < d.max_m[0] && p[1] > d.min_m[1] && p[1] < d.max_m[1];
             if inside_domain && block.contains(p) {
                 points.push(p);
@@ -280,6 +289,7 @@ pub fn discretise(scene: &Scene) -> Discretised {
     let l = scene.numerics.particle_spacing_m;
     let d = &scene.domain;
     let periodic = scene.physics.periodic_x;
+    let o = lattice_origin(scene);
     let solid = Solid::new(scene);
 
     let mut position = Vec::new();
@@ -303,16 +313,16 @@ pub fn discretise(scene: &Scene) -> Discretised {
     let (i0, i1) = if periodic {
         (0, nx_periodic - 1)
     } else {
-        (lattice_index(d.min_m[0], l, lo[0]) - 1, lattice_index(d.min_m[0], l, hi[0]) + 1)
+        (lattice_index(o[0], l, lo[0]) - 1, lattice_index(o[0], l, hi[0]) + 1)
     };
-    let (j0, j1) = (lattice_index(d.min_m[1], l, lo[1]) - 1, lattice_index(d.min_m[1], l, hi[1]) + 1);
+    let (j0, j1) = (lattice_index(o[1], l, lo[1]) - 1, lattice_index(o[1], l, hi[1]) + 1);
     let wrap = |i: i64| {
         if periodic { i.rem_euclid(nx_periodic) } else { i }
     };
     let mut cells: HashMap<(i64, i64), usize> = HashMap::new();
     for j in j0..=j1 {
         for i in i0..=i1 {
-            let p = [lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)];
+            let p = [lattice_coord(o[0], l, i), lattice_coord(o[1], l, j)];
             if let Some(w) = solid.wall_at(p) {
                 cells.insert((i, j), w);
             }
@@ -341,7 +351,7 @@ pub fn discretise(scene: &Scene) -> Discretised {
     }
     let wall_count = walls.len();
     for ((i, j), w) in walls.into_iter().chain(ghosts) {
-        position.push([lattice_coord(d.min_m[0], l, i), lattice_coord(d.min_m[1], l, j)]);
+        position.push([lattice_coord(o[0], l, i), lattice_coord(o[1], l, j)]);
         velocity.push([0.0, 0.0]);
         kind.push(if kind.len() - material_count < wall_count { ParticleKind::Wall } else { ParticleKind::Ghost });
         wall_of.push(w as u32);
@@ -482,6 +492,44 @@ mod tests {
         }
         assert!(checked >= 10, "{checked} scenes checked");
         eprintln!("{checked} scenes: the bound is at most {loosest:.2} × the exact count");
+    }
+
+    /// The incline's bed at y = 0 lies on a lattice line at every spacing of its studies,
+    /// though the domain's corner (y = −0.02 m) is a whole number of none but the last
+    /// of them: the first material row stands l/2 above the bed and the top wall row l/2
+    /// under it, and the layer holds H/l rows. Laid from the domain's corner, the layer
+    /// stood up to l/2 off its y = 0 (0.49 l at l = 1.74 mm, where its rows lay on the
+    /// profile probe's bin edges).
+    #[test]
+    fn an_incline_bed_lies_on_a_lattice_line_at_every_spacing() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/incline_periodic.toml");
+        let runs = [
+            (0.0029, 0.0464, 0.029),
+            (0.00193333333333333, 0.0464, 0.029),
+            (0.00145, 0.0464, 0.029),
+            (0.00116, 0.0464, 0.029),
+            (0.0029, 0.0464, 0.0435),
+            (0.00174, 0.04698, 0.0435),
+        ];
+        for (l, width, depth) in runs {
+            let sets = [
+                format!("numerics.particle_spacing_m={l}"),
+                format!("domain.max_m=[{width}, 0.1]"),
+                format!("walls.0.box.max_m=[{width}, 0.0]"),
+                format!("blocks.0.rect.max_m=[{width}, {depth}]"),
+            ];
+            let scene = crate::scene::load_scene_file(std::path::Path::new(path), &sets).unwrap().scene;
+            let d = discretise(&scene);
+            let heights = |range: std::ops::Range<usize>| d.position[range].iter().map(|p| p[1]).collect::<Vec<_>>();
+            let material = heights(0..d.material_count);
+            let lowest = material.iter().copied().fold(f64::MAX, f64::min);
+            let highest = material.iter().copied().fold(f64::MIN, f64::max);
+            let top_wall =
+                heights(d.material_count..d.position.len()).into_iter().filter(|&y| y < 0.0).fold(f64::MIN, f64::max);
+            assert!((lowest - 0.5 * l).abs() < 1e-9, "l = {l}: lowest row at {lowest} m");
+            assert!((top_wall + 0.5 * l).abs() < 1e-9, "l = {l}: top wall row at {top_wall} m");
+            assert_eq!(((highest - lowest) / l).round() as i64 + 1, (depth / l).round() as i64, "l = {l}: rows");
+        }
     }
 
     #[test]

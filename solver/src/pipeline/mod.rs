@@ -127,10 +127,10 @@ pub struct Simulation {
 }
 
 /// p = ρ g (y_top + l/2 − y) under the top particle of each lattice column (columns
-/// found from x − x_min by floor, so every column of the lattice is its own).
-fn overburden_pressure(state: &mut State, density: f64, gravity_normal: f64, x_min: f64) {
+/// found from x − x_origin by floor, so every column of the lattice is its own).
+fn overburden_pressure(state: &mut State, density: f64, gravity_normal: f64, x_origin: f64) {
     let l = state.spacing_m;
-    let column = |p: [f64; 2]| ((p[0] - x_min) / l).floor() as i64;
+    let column = |p: [f64; 2]| ((p[0] - x_origin) / l).floor() as i64;
     let mut top: std::collections::HashMap<i64, f64> = Default::default();
     for i in 0..state.material_count {
         let p = state.position[i];
@@ -205,7 +205,7 @@ impl Simulation {
         if scene.numerics.number_density == NumberDensityForm::Continuity {
             // The continuity density starts at the density of the pressure under the
             // column above, so a layer at rest starts in equilibrium.
-            overburden_pressure(&mut state, density, gravity_normal, scene.domain.min_m[0]);
+            overburden_pressure(&mut state, density, gravity_normal, crate::geometry::lattice_origin(scene)[0]);
             let (n0, c0) = (lattice.n0, scene.numerics.sound_speed_m_s);
             for i in 0..state.material_count {
                 state.number_density[i] = hydrostatic_number_density(n0, state.pressure[i], density, c0);

@@ -495,9 +495,9 @@ mod tests {
     }
 
     /// The incline's bed at y = 0 lies on a lattice line at every spacing of its studies,
-    /// though the domain's corner (y = −0.02 m) is a whole number of none but the last
-    /// of them: the first material row stands l/2 above the bed and the top wall row l/2
-    /// under it, and the layer holds H/l rows. Laid from the domain's corner, the layer
+    /// though the domain's corner (y = −0.02 m) is a whole number of none of them: the
+    /// first material row stands l/2 above the bed and the top wall row l/2 under it, and
+    /// the layer holds H/l rows. Laid from the domain's corner, the layer
     /// stood up to l/2 off its y = 0 (0.49 l at l = 1.74 mm, where its rows lay on the
     /// profile probe's bin edges).
     #[test]

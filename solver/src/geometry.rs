@@ -1,7 +1,7 @@
 //! Discretisation of a scene's geometry on the particle lattice: solids (walls, gates)
 //! into wall and ghost particles, blocks into material particles.
 //!
-//! Lattice points sit at `origin + (i + ½, j + ½) l` (`lattice_origin`), so a wall surface
+//! Lattice points sit at `o + (i + ½, j + ½) l` (`lattice_origin`), so a wall surface
 //! placed on a lattice line lies half a spacing from both its wall particles and the first
 //! material particles.
 
@@ -206,12 +206,21 @@ pub struct Discretised {
     pub wall_count: usize,
 }
 
-/// The point the particle lattice is laid from: the origin, so that a face a whole number
-/// of spacings from it (an incline's bed at y = 0, a column's axis at x = 0) lies on a
-/// lattice line at every spacing, wherever the domain's edges are; along a periodic x the
-/// domain's edge, so that the period holds whole columns.
+/// The point the particle lattice is laid from. The lattice passes through the origin's
+/// half-spacing planes, so that a face a whole number of spacings from the origin (an
+/// incline's bed at y = 0, a column's axis at x = 0) lies on a lattice line at every
+/// spacing, wherever the domain's edges are. Where the domain's corner already lies on
+/// that lattice it is laid from the corner, as before this rule (the same lattice, and the
+/// same bits for scenes laid out in whole spacings); otherwise from the origin. Along a
+/// periodic x it is laid from the domain's edge, so that the period holds whole columns.
 pub fn lattice_origin(scene: &Scene) -> [f64; 2] {
-    [if scene.physics.periodic_x { scene.domain.min_m[0] } else { 0.0 }, 0.0]
+    let l = scene.numerics.particle_spacing_m;
+    let from = |corner: f64| {
+        let spacings = corner / l;
+        if (spacings - spacings.round()).abs() <= 1e-9 { corner } else { 0.0 }
+    };
+    let d = &scene.domain;
+    [if scene.physics.periodic_x { d.min_m[0] } else { from(d.min_m[0]) }, from(d.min_m[1])]
 }
 
 fn lattice_index(origin: f64, l: f64, x: f64) -> i64 {

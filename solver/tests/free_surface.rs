@@ -470,8 +470,8 @@ fn surface_fill_raises_the_columns_summit_and_keeps_its_runout() {
 /// L0 (1 + 1.2 a) = 0.100 m (deposits at 0.6 s, as in `studies/column_aspect*.toml`).
 /// Bounds: the full stress brings the summit at least 10 points of error nearer the
 /// experiment; its runout, shortened by the spreading's added resistance, stays within
-/// 10 % of the Laplacian's. Measured: summit 0.0264 m (−39.6 %) → 0.0355 m (−18.8 %),
-/// runout 0.0825 → 0.0775 m (−6.1 %; at l = 1.77 mm both are 0.0937 m). The study at
+/// 10 % of the Laplacian's. Measured: summit 0.0264 m (−39.6 %) → 0.0359 m (−18.0 %),
+/// runout 0.0825 → 0.0775 m (−6.1 %; at l = 1.77 mm 0.0937 → 0.0866 m). The study at
 /// a = 0.5 to 4 and two spacings is in docs/accuracy.md.
 #[test]
 fn full_stress_raises_the_columns_summit_toward_the_experiment() {

@@ -5,6 +5,7 @@
 pub mod estimate;
 pub mod geometry;
 pub mod guards;
+pub mod incline_reference;
 pub mod kernel;
 pub mod neighbours;
 pub mod output;

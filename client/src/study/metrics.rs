@@ -1,9 +1,10 @@
 //! Figures of merit of one run and errors against its reference: the analytic incline
-//! profile (docs/method.md §8, Eqs. 21–23), or the finest run / Richardson extrapolation for
+//! profile (docs/method.md §8, Eqs. 21–23) and the continuum spin-up from rest, or the finest run / Richardson extrapolation for
 //! collapse runout and final height, with the 2D column-collapse scaling law; or, for the
 //! well-posedness of μ(I), the growth of the disturbance of a steady flow.
 
 use super::RunRecord;
+use grainflow_solver::incline_reference::InclineLayer;
 use grainflow_solver::scene::Scene;
 use serde::Deserialize;
 use std::path::Path;
@@ -87,38 +88,34 @@ fn disturbance(dir: &Path, probe: &str) -> Vec<(String, f64)> {
     ]
 }
 
-/// Depth of the first block, m.
-fn block_height(scene: &Scene) -> f64 {
-    let (lo, hi) = scene.blocks[0].bounds();
-    hi[1] - lo[1]
-}
-
+/// The figures of an incline run's profile probe: the velocity against the steady profile
+/// of the scene's own μ(I) curve and against the continuum spin-up from rest at the probe's
+/// times (`incline_reference`), the pressure's slope and noise, the bulk μ, and how much
+/// the depth-averaged speed still changes over the probe's last 2 s, in the run and in the
+/// continuum (a run is steady only where its reference is).
 fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     let Some((h, rows)) = read_csv(&dir.join(format!("probes/{probe}.csv"))) else { return Vec::new() };
-    let (Some(cy), Some(cu), Some(cp), Some(cmu)) =
-        (col(&h, "y_m"), col(&h, "u_m_s"), col(&h, "pressure_pa"), col(&h, "friction_mu"))
-    else {
+    let (Some(ct), Some(cy), Some(cn), Some(cu), Some(cp), Some(cmu)) = (
+        col(&h, "time_s"),
+        col(&h, "y_m"),
+        col(&h, "count"),
+        col(&h, "u_m_s"),
+        col(&h, "pressure_pa"),
+        col(&h, "friction_mu"),
+    ) else {
         return Vec::new();
     };
-    let m = scene.mu_i.as_ref().expect("an incline study needs a mu_i scene");
-    let g = scene.physics.gravity.as_ref().map_or(9.81, |g| g.magnitude_m_s2);
-    let theta = scene.physics.gravity.as_ref().map_or(0.0, |g| g.incline_deg).to_radians();
-    let depth = block_height(scene);
-    let rho = scene.material.density_kg_m3;
-    let i_theta = m.i0 * (theta.tan() - m.mu_s) / (m.mu_2 - theta.tan());
-    let analytic = |y: f64| {
-        (2.0 / 3.0)
-            * i_theta
-            * (m.volume_fraction * theta.cos()).sqrt()
-            * (depth / m.grain_diameter_m).powf(1.5)
-            * (1.0 - (1.0 - y / depth).powf(1.5))
-            * (g * m.grain_diameter_m).sqrt()
-    };
+    let Some(layer) = InclineLayer::of_scene(scene) else { return Vec::new() };
+    let (theta, depth) = (layer.slope_rad, layer.depth_m);
+    let mut times: Vec<f64> = rows.iter().map(|r| r[ct]).collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let spin_up = layer.spin_up(SPIN_UP_CELLS, SPIN_UP_STEP_S, &times);
     let mut bins: std::collections::BTreeMap<i64, Vec<&Vec<f64>>> = Default::default();
     for r in &rows {
         bins.entry((r[cy] * 1e7).round() as i64).or_default().push(r);
     }
-    let (mut err2, mut ref2) = (0.0, 0.0);
+    let (mut err2, mut ref2, mut spin_err2, mut spin_ref2) = (0.0, 0.0, 0.0, 0.0);
     let (mut ys, mut ps, mut mus) = (Vec::new(), Vec::new(), Vec::new());
     for members in bins.values() {
         let y = members[0][cy];
@@ -126,9 +123,15 @@ fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
             continue;
         }
         let mean = |c: usize| members.iter().map(|r| r[c]).sum::<f64>() / members.len() as f64;
-        let ua = analytic(y);
-        err2 += (mean(cu) - ua).powi(2);
-        ref2 += ua * ua;
+        if let Some(ua) = layer.steady_velocity(y) {
+            err2 += (mean(cu) - ua).powi(2);
+            ref2 += ua * ua;
+        }
+        // The continuum at the same times as the rows this bin averages.
+        let us = members.iter().map(|r| spin_up.velocity(times.partition_point(|t| *t < r[ct]), y)).sum::<f64>()
+            / members.len() as f64;
+        spin_err2 += (mean(cu) - us).powi(2);
+        spin_ref2 += us * us;
         ys.push(y);
         ps.push(mean(cp));
         mus.push(mean(cmu));
@@ -144,12 +147,13 @@ fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     // p_k = p̄_k + (−1)^k a to first order: the mean gradient, apart from the rows' pattern.
     let pairs: Vec<(f64, f64)> =
         points.windows(2).map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1))).collect();
-    let expected_slope = rho * g * theta.cos();
+    let expected_slope = layer.bulk_density_kg_m3 * layer.gravity_m_s2 * theta.cos();
     let residual = (ys.iter().zip(&ps).map(|(y, p)| (p - (mp + slope * (y - my))).powi(2)).sum::<f64>() / n).sqrt();
     let bulk: Vec<f64> = ys.iter().zip(&mus).filter(|(y, _)| **y < 0.7 * depth).map(|(_, m)| *m).collect();
     let mu_bulk = bulk.iter().sum::<f64>() / bulk.len().max(1) as f64;
-    vec![
-        ("velocity_l2_error".into(), (err2 / ref2).sqrt()),
+    let mut figures = vec![
+        ("velocity_l2_error".into(), if ref2 > 0.0 { (err2 / ref2).sqrt() } else { f64::NAN }),
+        ("velocity_l2_error_spin_up".into(), (spin_err2 / spin_ref2).sqrt()),
         ("pressure_slope_error".into(), (-slope - expected_slope).abs() / expected_slope),
         (
             "pressure_slope_error_two_row".into(),
@@ -160,9 +164,30 @@ fn incline(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
             },
         ),
         ("mu_bulk_error".into(), (mu_bulk - theta.tan()).abs() / theta.tan()),
-        ("pressure_noise".into(), residual / (rho * g * depth * theta.cos())),
-    ]
+        ("pressure_noise".into(), residual / (expected_slope * depth)),
+    ];
+    // Drift over the last 2 s the probe covers: the depth-averaged (count-weighted) speed
+    // at its last time against its time 2 s before, or its first time if it covers less.
+    if times.len() >= 2 {
+        let last = times.len() - 1;
+        let first = times.partition_point(|t| *t < times[last] - DRIFT_WINDOW_S - 1e-9).min(last - 1);
+        let mean_speed = |t: f64| {
+            let at: Vec<&Vec<f64>> = rows.iter().filter(|r| r[ct] == t).collect();
+            let count: f64 = at.iter().map(|r| r[cn]).sum();
+            at.iter().map(|r| r[cn] * r[cu]).sum::<f64>() / count
+        };
+        figures.push(("speed_drift".into(), mean_speed(times[last]) / mean_speed(times[first]) - 1.0));
+        figures.push(("spin_up_speed_drift".into(), spin_up.mean_velocity(last) / spin_up.mean_velocity(first) - 1.0));
+    }
+    figures
 }
+
+/// Cells in depth and step of the continuum spin-up: converged to 0.1 % of the surface
+/// speed (`incline_reference::tests::spin_up_is_converged_at_the_studies_resolution`).
+const SPIN_UP_CELLS: usize = 100;
+const SPIN_UP_STEP_S: f64 = 2.5e-4;
+/// The window of the drift figures, s (criterion: under 1 % over the last 2 s).
+const DRIFT_WINDOW_S: f64 = 2.0;
 
 fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     let Some((h, rows)) = read_csv(&dir.join(format!("probes/{probe}.csv"))) else { return Vec::new() };
@@ -218,7 +243,7 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
     }
     if reference == Reference::InclineAnalytic {
         notes.push(
-            "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene."
+            "Reference: the analytic steady profile of docs/method.md §8 (Eqs. 21–23), computed from each run's scene; `_spin_up` figures: the same rheology's continuum solution from rest at the probe's times (docs/method.md, \"The spin-up of a uniform layer\")."
                 .into(),
         );
         return notes;
@@ -286,7 +311,7 @@ mod tests {
     fn the_two_row_pressure_slope_cancels_a_row_by_row_zigzag() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/incline_periodic.toml");
         let scene = grainflow_solver::scene::load_scene_file(&path, &[]).unwrap().scene;
-        let depth = block_height(&scene);
+        let depth = InclineLayer::of_scene(&scene).unwrap().depth_m;
         let theta = scene.physics.gravity.as_ref().unwrap().incline_deg.to_radians();
         let slope = scene.material.density_kg_m3 * 9.81 * theta.cos();
         let dir = std::env::temp_dir().join(format!("grainflow-zigzag-{}", std::process::id()));
@@ -305,6 +330,43 @@ mod tests {
         let get = |name: &str| figures.iter().find(|(n, _)| n == name).map(|f| f.1).unwrap();
         assert!(get("pressure_slope_error") > 0.01, "{figures:?}");
         assert!(get("pressure_slope_error_two_row") < 1e-9, "{figures:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A probe that reads the continuum spin-up itself (the thick layer at 28°, still
+    /// accelerating at 8–10 s) has no error against it, the spin-up's drift as its own, and
+    /// the steady profile's L2 of a layer that has not arrived.
+    #[test]
+    fn a_run_that_follows_the_continuum_spin_up_has_no_spin_up_error() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/incline_periodic.toml");
+        let overrides =
+            ["physics.gravity.incline_deg=28", "blocks.0.rect.max_m=[0.0464, 0.0435]", "domain.max_m=[0.0464, 0.1]"]
+                .map(String::from);
+        let scene = grainflow_solver::scene::load_scene_file(&path, &overrides).unwrap().scene;
+        let layer = InclineLayer::of_scene(&scene).unwrap();
+        let times = [8.0, 9.0, 10.0];
+        let reference = layer.spin_up(SPIN_UP_CELLS, SPIN_UP_STEP_S, &times);
+        let dir = std::env::temp_dir().join(format!("grainflow-spin-up-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("probes")).unwrap();
+        let mut csv = String::from(
+            "time_s,y_m,count,u_m_s,v_m_s,speed_m_s,pressure_pa,friction_mu,shear_stress_pa,inertial_number\n",
+        );
+        let rows = 25;
+        for (i, t) in times.iter().enumerate() {
+            for k in 0..rows {
+                let y = (k as f64 + 0.5) * layer.depth_m / rows as f64;
+                let u = reference.velocity(i, y);
+                csv.push_str(&format!("{t},{y},8,{u},0,{u},{},0.53,1,0.37\n", 1000.0 * (layer.depth_m - y)));
+            }
+        }
+        std::fs::write(dir.join("probes/profile.csv"), csv).unwrap();
+        let figures = incline(&scene, &dir, "profile");
+        let get = |name: &str| figures.iter().find(|(n, _)| n == name).map(|f| f.1).unwrap();
+        assert!(get("velocity_l2_error_spin_up") < 1e-12, "{figures:?}");
+        // 25 bins of equal count: their mean is the midpoint rule of the spin-up's depth mean.
+        assert!((get("speed_drift") - get("spin_up_speed_drift")).abs() < 2e-3, "{figures:?}");
+        assert!(get("spin_up_speed_drift") > 0.01, "the layer still accelerates: {figures:?}");
+        assert!(get("velocity_l2_error") > 0.02, "it is not the steady profile yet: {figures:?}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

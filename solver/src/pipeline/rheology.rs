@@ -2,7 +2,7 @@
 //! strain-rate norm with the confining pressure, and μ(I) with its effective viscosity.
 
 use super::{Rheology, Simulation};
-use crate::scene::WallNoSlip;
+use crate::scene::{WallMirror, WallNoSlip};
 use crate::stages::{mu_i, strain_rate, wall_velocity};
 
 impl Simulation {
@@ -27,6 +27,7 @@ impl Simulation {
             owners,
             &st.mirror,
             tangential_only,
+            self.scene.numerics.wall_mirror == WallMirror::Linear,
             self.moving.is_some().then_some(&st.velocity[..]),
             &mut self.solid_velocity,
         );

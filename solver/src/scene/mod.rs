@@ -11,7 +11,7 @@ mod validate;
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
 pub use numerics::{
     ConfiningPressure, NumberDensityForm, Numerics, ParticleShifting, PressureGradient, StrainRateGradient,
-    ViscosityMean, ViscousOperator, ViscousSolver, WallNoSlip,
+    ViscosityMean, ViscousOperator, ViscousSolver, WallMirror, WallNoSlip,
 };
 pub use validate::{SceneError, SceneErrors};
 

@@ -67,6 +67,12 @@ pub struct Numerics {
     /// velocity, Adami et al. 2012) or `tangential` (only the component along the wall).
     #[serde(default, skip_serializing_if = "is_default")]
     pub wall_no_slip: WallNoSlip,
+    /// How the solids continue the material's velocity through the wall: `shepard_mean`
+    /// (every solid the negative of the Shepard mean around its wall particle, Adami et
+    /// al. 2012) or `linear` (the profile continued linearly: a solid at depth s under the
+    /// surface takes −ū s / s̄, s̄ the height of the material's mean above it).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub wall_mirror: WallMirror,
     /// Surface points (p = 0 half a spacing outside the outer surface layer) read by the
     /// `consistent` pressure gradient: a pressure condition at free surfaces.
     #[serde(default, skip_serializing_if = "is_default")]
@@ -177,6 +183,22 @@ pub enum WallNoSlip {
     /// Only the tangential component mirrored, the normal one the material's: no normal
     /// viscous stress at the wall, as ∂u_n/∂n = 0 at an incompressible no-slip wall.
     Tangential,
+}
+
+/// How the solids of a no-slip wall continue the material's velocity profile.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallMirror {
+    /// Every solid takes the negative of the Shepard mean around its wall particle: exact
+    /// for the wall particle's own row, but the ghosts' uniform value makes the one-sided
+    /// gradient over-read a linear shear by 3.6 % in the first material row and 1.5 % in
+    /// the second (docs/method.md §4).
+    #[default]
+    ShepardMean,
+    /// The profile continued linearly through the wall surface (l/2 above the wall
+    /// particles): a solid at depth s takes −ū s / s̄, s̄ the height of the Shepard mean's
+    /// centroid above the surface, so a linear shear is read exactly in every row.
+    Linear,
 }
 
 /// How the number density n* that the equation of state reads is found.

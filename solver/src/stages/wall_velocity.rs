@@ -10,6 +10,12 @@
 //! wall, so the wall exerts no normal viscous stress (the full mirror makes a wall hold
 //! up the layer on it by viscosity, which takes its weight off the bed pressure). The
 //! wall's normal is the direction of the material around it, Σ w (x_j − x_w).
+//!
+//! With `linear` (`numerics.wall_mirror`) the mirrored part is continued linearly through
+//! the wall instead of copied to every solid: the surface lies l/2 above the wall
+//! particle (the lattice puts it there), the material's Shepard mean ū stands at the height
+//! s̄ of its weighted centroid above the surface, and a solid at depth s under the surface
+//! takes −ū s / s̄, so a linear shear is read exactly in every material row.
 
 use super::StageContext;
 use crate::kernel::weight;
@@ -27,12 +33,27 @@ pub fn mirror_velocity(
     owners: usize,
     mirror: &[u32],
     tangential_only: bool,
+    linear: bool,
     wall_velocity: Option<&[[f64; 2]]>,
     solid_velocity: &mut Vec<[f64; 2]>,
 ) {
     let re = ctx.support_radius();
     solid_velocity.resize(position.len(), [0.0; 2]);
     solid_velocity[..material].copy_from_slice(&velocity[..material]);
+    if linear {
+        linear_mirror(
+            ctx,
+            position,
+            velocity,
+            material,
+            owners,
+            mirror,
+            tangential_only,
+            wall_velocity,
+            solid_velocity,
+        );
+        return;
+    }
     solid_velocity[material..owners].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
@@ -76,5 +97,89 @@ pub fn mirror_velocity(
     });
     for g in owners..position.len() {
         solid_velocity[g] = solid_velocity[mirror[g] as usize];
+    }
+}
+
+/// A wall particle's mirror, split for its ghosts: the part continued linearly through the
+/// wall (at the wall particle's depth l/2), the part every solid of it copies, and the
+/// wall's normal into the material.
+#[derive(Clone, Copy, Default)]
+struct LinearMirror {
+    continued: [f64; 2],
+    copied: [f64; 2],
+    normal: [f64; 2],
+}
+
+/// The height of the material's centroid above the surface is never taken under this
+/// fraction of the wall particle's depth: a wall particle whose material stands at its own
+/// depth or lower (a corner, a wall seen edge-on) then mirrors at most twice ū.
+const LEAST_CENTROID_HEIGHT: f64 = 0.5;
+
+/// `mirror_velocity` with the profile continued linearly through the wall.
+#[allow(clippy::too_many_arguments)]
+fn linear_mirror(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    velocity: &[[f64; 2]],
+    material: usize,
+    owners: usize,
+    mirror: &[u32],
+    tangential_only: bool,
+    wall_velocity: Option<&[[f64; 2]]>,
+    solid_velocity: &mut [[f64; 2]],
+) {
+    let re = ctx.support_radius();
+    let depth = 0.5 * ctx.lattice.spacing_m;
+    let mut parts = vec![LinearMirror::default(); owners - material];
+    parts.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, out) in chunk.iter_mut().enumerate() {
+            let i = material + c * CHUNK + k;
+            let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
+            for &j in ctx.neighbours.neighbours(i) {
+                let j = j as usize;
+                if j >= material {
+                    continue;
+                }
+                let d = ctx.space.delta(position[i], position[j]);
+                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                sum[0] += w * velocity[j][0];
+                sum[1] += w * velocity[j][1];
+                wsum += w;
+                towards[0] += w * d[0];
+                towards[1] += w * d[1];
+            }
+            let length = towards[0].hypot(towards[1]);
+            let own = wall_velocity.map_or([0.0; 2], |w| w[i]);
+            if wsum == 0.0 || length == 0.0 {
+                *out = LinearMirror { copied: own, ..Default::default() };
+                continue;
+            }
+            let n = [towards[0] / length, towards[1] / length];
+            let mean = [sum[0] / wsum - own[0], sum[1] / wsum - own[1]];
+            // ū stands at the centroid, (Σ w d · n)/Σ w from the wall particle, that is
+            // s̄ = that − l/2 above the surface; the wall particle is l/2 under it.
+            let centroid = (length / wsum - depth).max(LEAST_CENTROID_HEIGHT * depth);
+            let scale = depth / centroid;
+            let un = if tangential_only { mean[0] * n[0] + mean[1] * n[1] } else { 0.0 };
+            let tangential = [mean[0] - un * n[0], mean[1] - un * n[1]];
+            *out = LinearMirror {
+                continued: [-tangential[0] * scale, -tangential[1] * scale],
+                copied: [un * n[0] + own[0], un * n[1] + own[1]],
+                normal: n,
+            };
+        }
+    });
+    for i in material..owners {
+        let m = parts[i - material];
+        solid_velocity[i] = [m.continued[0] + m.copied[0], m.continued[1] + m.copied[1]];
+    }
+    for g in owners..position.len() {
+        let w = mirror[g] as usize;
+        let m = parts[w - material];
+        // The ghost's depth under the surface: the wall particle's, plus how far the ghost
+        // lies behind it along the normal.
+        let d = ctx.space.delta(position[g], position[w]);
+        let ratio = (depth + d[0] * m.normal[0] + d[1] * m.normal[1]) / depth;
+        solid_velocity[g] = [m.continued[0] * ratio + m.copied[0], m.continued[1] * ratio + m.copied[1]];
     }
 }

@@ -2,7 +2,7 @@
 //! detection, the optional smoothing, and the wall pressure with its ghost copies.
 
 use super::Simulation;
-use crate::scene::{NumberDensityForm, PressureGradient};
+use crate::scene::{GhostPressure, NumberDensityForm, PressureGradient};
 use crate::stages::continuity_density::{Continuity, advance_number_density, hydrostatic_number_density};
 use crate::stages::wall_motion::effective_gravity;
 use crate::stages::{
@@ -153,6 +153,7 @@ impl Simulation {
         let ctx = stage_context!(self);
         let consistent = self.scene.numerics.pressure_gradient == PressureGradient::Consistent;
         let gravity = if consistent { self.overburden_gravity() } else { self.gravity.unwrap_or([0.0, 0.0]) };
+        let hydrostatic_ghosts = consistent || self.scene.numerics.ghost_pressure == GhostPressure::Hydrostatic;
         let density = self.scene.material.density_kg_m3;
         let st = &mut self.state;
         let position = &self.position_star;
@@ -160,7 +161,7 @@ impl Simulation {
             let felt = &mut moving.effective_gravity;
             effective_gravity(&moving.poses, gravity, &st.wall_of, material, position, felt);
             pressure::extrapolate_to_moving_walls(&ctx, position, felt, density, material, owners, &mut st.pressure);
-            if consistent {
+            if hydrostatic_ghosts {
                 copy_to_ghosts_accelerated(&mut st.pressure, &st.mirror, (material, owners), position, felt, density);
             } else {
                 copy_to_ghosts(&mut st.pressure, &st.mirror, owners);
@@ -168,7 +169,7 @@ impl Simulation {
             return;
         }
         pressure::extrapolate_to_walls(&ctx, position, gravity, density, material, owners, &mut st.pressure);
-        if consistent {
+        if hydrostatic_ghosts {
             copy_to_ghosts_hydrostatic(&mut st.pressure, &st.mirror, owners, position, gravity, density);
         } else {
             copy_to_ghosts(&mut st.pressure, &st.mirror, owners);

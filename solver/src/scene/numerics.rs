@@ -73,6 +73,11 @@ pub struct Numerics {
     /// surface takes −ū s / s̄, s̄ the height of the material's mean above it).
     #[serde(default, skip_serializing_if = "is_default")]
     pub wall_mirror: WallMirror,
+    /// The ghosts' pressure: `copied` from their wall particle (the paper's §2.2) or
+    /// `hydrostatic`, the wall particle's plus ρ g·(x_ghost − x_wall), so that a hydrostatic
+    /// field stays linear through the wall. The `consistent` gradient always extrapolates.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub ghost_pressure: GhostPressure,
     /// Surface points (p = 0 half a spacing outside the outer surface layer) read by the
     /// `consistent` pressure gradient: a pressure condition at free surfaces.
     #[serde(default, skip_serializing_if = "is_default")]
@@ -199,6 +204,19 @@ pub enum WallMirror {
     /// particles): a solid at depth s takes −ū s / s̄, s̄ the height of the Shepard mean's
     /// centroid above the surface, so a linear shear is read exactly in every row.
     Linear,
+}
+
+/// What pressure a wall's ghost particles carry.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostPressure {
+    /// Their wall particle's (the paper's §2.2): a neighbourhood reaching into the wall
+    /// reads the first row's pressure in every ghost row, so its Shepard mean at the bed
+    /// row is 0.56 % under hydrostatic at H/l = 15 (docs/method.md §3.6).
+    #[default]
+    Copied,
+    /// Their wall particle's plus the hydrostatic difference ρ g·(x_ghost − x_wall).
+    Hydrostatic,
 }
 
 /// How the number density n* that the equation of state reads is found.

@@ -31,7 +31,7 @@ fn strain_rate_by_row(mirror: &str, tangential: bool) -> Vec<f64> {
         sim.state.velocity[i] = [shear * sim.state.position[i][1], 0.0];
     }
     sim.step(Some(1e-6)).unwrap();
-    let mut rows = vec![(0.0, 0usize); 4];
+    let mut rows = [(0.0, 0usize); 4];
     for i in 0..material {
         let row = (sim.state.position[i][1] / l).floor() as usize;
         if row < rows.len() {

@@ -41,36 +41,14 @@ pub fn mirror_velocity(
     solid_velocity.resize(position.len(), [0.0; 2]);
     solid_velocity[..material].copy_from_slice(&velocity[..material]);
     if linear {
-        linear_mirror(
-            ctx,
-            position,
-            velocity,
-            material,
-            owners,
-            mirror,
-            tangential_only,
-            wall_velocity,
-            solid_velocity,
-        );
+        let sources = Sources { position, velocity, material, owners, mirror, wall_velocity };
+        linear_mirror(ctx, &sources, tangential_only, solid_velocity);
         return;
     }
     solid_velocity[material..owners].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
-            let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
-            for &j in ctx.neighbours.neighbours(i) {
-                let j = j as usize;
-                if j >= material {
-                    continue;
-                }
-                let d = ctx.space.delta(position[i], position[j]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                sum[0] += w * velocity[j][0];
-                sum[1] += w * velocity[j][1];
-                wsum += w;
-                towards[0] += w * d[0];
-                towards[1] += w * d[1];
-            }
+            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, re);
             if wsum == 0.0 {
                 *out = [0.0; 2];
                 continue;
@@ -100,6 +78,34 @@ pub fn mirror_velocity(
     }
 }
 
+/// Kernel-weighted sums over the material neighbours of solid `i`: Σ w u, Σ w and
+/// Σ w (x_j − x_i).
+#[inline]
+fn material_sums(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    velocity: &[[f64; 2]],
+    material: usize,
+    i: usize,
+    re: f64,
+) -> ([f64; 2], f64, [f64; 2]) {
+    let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
+    for &j in ctx.neighbours.neighbours(i) {
+        let j = j as usize;
+        if j >= material {
+            continue;
+        }
+        let d = ctx.space.delta(position[i], position[j]);
+        let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+        sum[0] += w * velocity[j][0];
+        sum[1] += w * velocity[j][1];
+        wsum += w;
+        towards[0] += w * d[0];
+        towards[1] += w * d[1];
+    }
+    (sum, wsum, towards)
+}
+
 /// A wall particle's mirror, split for its ghosts: the part continued linearly through the
 /// wall (at the wall particle's depth l/2), the part every solid of it copies, and the
 /// wall's normal into the material.
@@ -115,39 +121,28 @@ struct LinearMirror {
 /// depth or lower (a corner, a wall seen edge-on) then mirrors at most twice ū.
 const LEAST_CENTROID_HEIGHT: f64 = 0.5;
 
-/// `mirror_velocity` with the profile continued linearly through the wall.
-#[allow(clippy::too_many_arguments)]
-fn linear_mirror(
-    ctx: &StageContext,
-    position: &[[f64; 2]],
-    velocity: &[[f64; 2]],
+/// What the linear mirror reads: positions and velocities (indexed like `position`), the
+/// material count, the end of the wall particles, each ghost's wall particle, and the
+/// solids' own velocity where walls move.
+struct Sources<'a> {
+    position: &'a [[f64; 2]],
+    velocity: &'a [[f64; 2]],
     material: usize,
     owners: usize,
-    mirror: &[u32],
-    tangential_only: bool,
-    wall_velocity: Option<&[[f64; 2]]>,
-    solid_velocity: &mut [[f64; 2]],
-) {
+    mirror: &'a [u32],
+    wall_velocity: Option<&'a [[f64; 2]]>,
+}
+
+/// `mirror_velocity` with the profile continued linearly through the wall.
+fn linear_mirror(ctx: &StageContext, sources: &Sources, tangential_only: bool, solid_velocity: &mut [[f64; 2]]) {
+    let Sources { position, velocity, material, owners, mirror, wall_velocity } = *sources;
     let re = ctx.support_radius();
     let depth = 0.5 * ctx.lattice.spacing_m;
     let mut parts = vec![LinearMirror::default(); owners - material];
     parts.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
-            let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
-            for &j in ctx.neighbours.neighbours(i) {
-                let j = j as usize;
-                if j >= material {
-                    continue;
-                }
-                let d = ctx.space.delta(position[i], position[j]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
-                sum[0] += w * velocity[j][0];
-                sum[1] += w * velocity[j][1];
-                wsum += w;
-                towards[0] += w * d[0];
-                towards[1] += w * d[1];
-            }
+            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, re);
             let length = towards[0].hypot(towards[1]);
             let own = wall_velocity.map_or([0.0; 2], |w| w[i]);
             if wsum == 0.0 || length == 0.0 {

@@ -2,7 +2,8 @@
 //! pipeline runs (decided once, when the `Simulation` is built) and the wall time of each.
 
 use crate::scene::{
-    NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousOperator, ViscousSolver,
+    GhostPressure, NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousOperator,
+    ViscousSolver, WallMirror,
 };
 use crate::statistics::StageTime;
 
@@ -118,7 +119,10 @@ impl Stage {
             Stage::ReorderByCell => "reorder_by_cell",
             Stage::MoveWalls => "move_walls",
             Stage::NeighbourSearch => "neighbour_search",
-            Stage::WallNoSlip => "wall_no_slip",
+            Stage::WallNoSlip => match scene.numerics.wall_mirror {
+                WallMirror::ShepardMean => "wall_no_slip",
+                WallMirror::Linear => "wall_no_slip_linear",
+            },
             Stage::StrainRate => "strain_rate",
             Stage::Rheology => match scene.mu_i.as_ref().map(|m| m.law) {
                 Some(crate::scene::FrictionLaw::PartiallyRegularised) => "mu_i_rheology_partially_regularised",
@@ -149,7 +153,10 @@ impl Stage {
             Stage::SurfacePoints => "surface_points",
             Stage::SurfaceFill => "surface_fill",
             Stage::PressureSmoothing => "pressure_smoothing",
-            Stage::WallPressure => "wall_pressure",
+            Stage::WallPressure => match scene.numerics.ghost_pressure {
+                GhostPressure::Copied => "wall_pressure",
+                GhostPressure::Hydrostatic => "wall_pressure_hydrostatic_ghosts",
+            },
             Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {
                 "pressure_gradient_and_viscous"
             }
@@ -263,6 +270,20 @@ mod tests {
         .names();
         assert_eq!(moving.first().map(String::as_str), Some("move_walls"));
         assert_eq!(moving[moving.len() - 2], "inlets");
+        let bed = StagePlan::for_scene(&scene(&[
+            "numerics.wall_mirror=\"linear\"",
+            "numerics.ghost_pressure=\"hydrostatic\"",
+        ]))
+        .names();
+        let want: Vec<String> = plain
+            .iter()
+            .map(|n| match n.as_str() {
+                "wall_no_slip" => "wall_no_slip_linear".into(),
+                "wall_pressure" => "wall_pressure_hydrostatic_ghosts".into(),
+                _ => n.clone(),
+            })
+            .collect();
+        assert_eq!(bed, want);
     }
 
     #[test]

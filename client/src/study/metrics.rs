@@ -1,7 +1,8 @@
 //! Figures of merit of one run and errors against its reference: the analytic incline
-//! profile (docs/method.md §8, Eqs. 21–23) and the continuum spin-up from rest, or the finest run / Richardson extrapolation for
-//! collapse runout and final height, with the 2D column-collapse scaling law; or, for the
-//! well-posedness of μ(I), the growth of the disturbance of a steady flow.
+//! profile (docs/method.md §8, Eqs. 21–23) and the continuum spin-up from rest, or the
+//! finest run / Richardson extrapolation for collapse runout and final height, with the 2D
+//! column-collapse scaling law; or, for the well-posedness of μ(I), the growth of the
+//! disturbance of a steady flow.
 
 use super::RunRecord;
 use grainflow_solver::incline_reference::InclineLayer;

@@ -11,6 +11,14 @@ macro_rules! stage_context {
     };
 }
 
+/// The stage context of the viscous side (wall mirror, strain rate, viscous operator): the
+/// same list, with the lattice constants of `numerics.viscous_support_ratio`.
+macro_rules! viscous_stage_context {
+    ($sim:expr) => {
+        $crate::stages::StageContext { lattice: &$sim.lattice_viscous, space: $sim.space, neighbours: &$sim.neighbours }
+    };
+}
+
 mod checks;
 mod corrector;
 mod inflow;
@@ -66,6 +74,9 @@ pub struct Simulation {
     pub scene: Scene,
     pub state: State,
     pub lattice: LatticeConstants,
+    /// The lattice constants of the viscous side, at `numerics.viscous_support_ratio`
+    /// (the same as `lattice` where the scene does not name it).
+    pub lattice_viscous: LatticeConstants,
     pub stats: RunStatistics,
     /// Work done by gravity on the material since t = 0, J per metre of depth.
     pub gravity_work_j_per_m: f64,
@@ -148,6 +159,10 @@ impl Simulation {
     pub fn new(scene: &Scene) -> Self {
         let l = scene.numerics.particle_spacing_m;
         let lattice = LatticeConstants::new(l, scene.support_radius_m());
+        let lattice_viscous = match scene.numerics.viscous_support_ratio {
+            Some(ratio) => LatticeConstants::new(l, ratio * l),
+            None => lattice,
+        };
         let plan = StagePlan::for_scene(scene);
         let mut state = State::from_discretised(discretise(scene), l);
         let n = state.len();
@@ -181,7 +196,7 @@ impl Simulation {
             let nm = &scene.numerics;
             let uniform = matches!(rheology, Some(Rheology::Newtonian));
             Viscous::new(
-                &lattice,
+                &lattice_viscous,
                 (nm.viscous_solver, nm.viscous_operator),
                 nm.viscosity_mean,
                 nm.cg_tolerance,
@@ -227,6 +242,7 @@ impl Simulation {
             scene: scene.clone(),
             state,
             lattice,
+            lattice_viscous,
             stats: RunStatistics { dt_min_s: f64::INFINITY, ..Default::default() },
             gravity_work_j_per_m: 0.0,
             initial_kinetic_energy_j_per_m: ke,

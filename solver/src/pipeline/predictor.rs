@@ -53,7 +53,7 @@ impl Simulation {
             self.mirror_solid_velocity(true, true);
         }
         let viscous = self.viscous.as_mut().filter(|v| v.treatment != ViscousSolver::ExplicitCorrector)?;
-        let ctx = stage_context!(self);
+        let ctx = viscous_stage_context!(self);
         Some(viscous.advance(
             &ctx,
             &self.state.position,

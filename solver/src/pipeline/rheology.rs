@@ -16,7 +16,7 @@ impl Simulation {
     /// ũ (`predicted`), whole or only along the wall (`tangential_only`).
     pub(super) fn mirror_solid_velocity(&mut self, predicted: bool, tangential_only: bool) {
         let (material, owners) = (self.state.material_count, self.state.owner_count());
-        let ctx = stage_context!(self);
+        let ctx = viscous_stage_context!(self);
         let st = &self.state;
         let source = if predicted { &self.velocity_star[..] } else { &st.velocity[..] };
         wall_velocity::mirror_velocity(
@@ -41,7 +41,7 @@ impl Simulation {
         let density = self.scene.material.density_kg_m3;
         let pressure_floor = 0.5 * density * self.gravity.map_or(0.0, |g| g[0].hypot(g[1])) * l;
         let entries = self.neighbours.start[material];
-        let ctx = stage_context!(self);
+        let ctx = viscous_stage_context!(self);
         self.confining_pressure.resize(material, 0.0);
         strain_rate::strain_rate_norm(
             &ctx,

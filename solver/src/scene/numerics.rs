@@ -12,6 +12,14 @@ pub struct Numerics {
     /// Support radius over spacing, re/l.
     #[serde(default = "default_support_ratio")]
     pub support_ratio: f64,
+    /// re/l of the viscous side alone (the wall's velocity mirror, the strain rate with the
+    /// confining pressure, and the viscous operator), at most `support_ratio`; absent: the
+    /// same as `support_ratio`. The pressure side (kernel sum, surface fill, wall pressure,
+    /// pressure gradient) keeps `support_ratio`. With `support_ratio = 5` and this at 4 the
+    /// pressure reaches a row further than the viscous term (docs/accuracy.md, "What holds
+    /// the steep layer").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscous_support_ratio: Option<f64>,
     /// Artificial speed of sound c0, m/s.
     pub sound_speed_m_s: f64,
     /// Courant number C of the acoustic limit Δt < C l / c0.
@@ -262,6 +270,11 @@ pub enum ConfiningPressure {
 }
 
 impl Numerics {
+    /// re/l of the viscous side: `viscous_support_ratio`, or `support_ratio` where absent.
+    pub fn viscous_support_ratio(&self) -> f64 {
+        self.viscous_support_ratio.unwrap_or(self.support_ratio)
+    }
+
     /// A of the `fickian` shift where the scene does not set it.
     pub fn default_shifting_coefficient() -> f64 {
         0.5

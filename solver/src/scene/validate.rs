@@ -200,6 +200,27 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         );
     }
     c.range("numerics.support_ratio", n.support_ratio, 2.0, 6.0, false, false);
+    if let Some(ratio) = n.viscous_support_ratio {
+        if !(ratio.is_finite() && ratio >= 2.0) {
+            c.fail("numerics.viscous_support_ratio", format!("{ratio} must be at least 2"));
+        } else if ratio > n.support_ratio {
+            c.fail(
+                "numerics.viscous_support_ratio",
+                format!(
+                    "{ratio} exceeds numerics.support_ratio ({}), the reach of the neighbour list",
+                    n.support_ratio
+                ),
+            );
+        } else if scene.physics.rheology == RheologyKind::None {
+            c.fail("numerics.viscous_support_ratio", "is read only when physics.rheology names a viscous term");
+        } else if n.viscous_solver == crate::scene::ViscousSolver::ExplicitCorrector {
+            c.fail(
+                "numerics.viscous_support_ratio",
+                "explicit_corrector sums the viscous term in the pressure corrector's pass, at \
+                 numerics.support_ratio; use \"implicit\", \"substep\" or \"explicit\"",
+            );
+        }
+    }
     c.range("numerics.sound_speed_m_s", n.sound_speed_m_s, 0.0, 1e5, true, false);
     c.range("numerics.courant", n.courant, 0.0, 1.0, true, true);
     if let Some(dt) = n.dt_s {

@@ -270,11 +270,6 @@ pub enum ConfiningPressure {
 }
 
 impl Numerics {
-    /// re/l of the viscous side: `viscous_support_ratio`, or `support_ratio` where absent.
-    pub fn viscous_support_ratio(&self) -> f64 {
-        self.viscous_support_ratio.unwrap_or(self.support_ratio)
-    }
-
     /// A of the `fickian` shift where the scene does not set it.
     pub fn default_shifting_coefficient() -> f64 {
         0.5

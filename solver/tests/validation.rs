@@ -288,3 +288,15 @@ fn surface_fill_errors_name_their_key() {
     load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
         .unwrap_or_else(|e| panic!("symmetric_ghost with the surface fill is valid: {e}"));
 }
+
+#[test]
+fn viscous_support_ratio_errors_name_their_key() {
+    let key = "numerics.viscous_support_ratio";
+    assert_names(&errors_with(&["numerics.viscous_support_ratio=5"]), key, "exceeds numerics.support_ratio");
+    assert_names(&errors_with(&["numerics.viscous_support_ratio=1.5"]), key, "at least 2");
+    let corrector = ["numerics.viscous_support_ratio=3", "numerics.viscous_solver=\"explicit_corrector\""];
+    assert_names(&errors_with(&corrector), key, "explicit_corrector");
+    let overrides = ["numerics.support_ratio=5".to_string(), "numerics.viscous_support_ratio=4".to_string()];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("re = 5 l with the viscous side at 4 l is valid: {e}"));
+}

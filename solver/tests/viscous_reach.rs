@@ -1,6 +1,7 @@
 //! `numerics.viscous_support_ratio`: the viscous side of the step (wall mirror, strain rate
 //! with the confining pressure, viscous operator) at its own reach, the pressure side at
-//! `numerics.support_ratio` (docs/method.md, "The viscous side's reach").
+//! `numerics.support_ratio` (docs/method.md, "The viscous side's reach"). Its validation
+//! errors are tested with the others in `validation.rs`.
 
 mod common;
 use common::load;
@@ -68,24 +69,4 @@ fn the_viscous_side_runs_at_its_own_reach() {
         "the split scheme's strain rate is off the 4 l scheme's by {split_against_narrow}"
     );
     assert!(wide_against_narrow > 1e-2, "re = 5 l should read the one-sided shear differently: {wide_against_narrow}");
-}
-
-/// Bad values name the key and say why.
-#[test]
-fn viscous_reach_errors_name_their_key() {
-    use grainflow_solver::scene::{SceneFormat, load_scene_str};
-    let text = std::fs::read_to_string(common::case("incline_periodic.toml")).unwrap();
-    let errors = |overrides: &[&str]| {
-        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-        load_scene_str(&text, SceneFormat::Toml, "incline_periodic.toml", &o).expect_err("should be rejected")
-    };
-    let has = |e: &grainflow_solver::scene::SceneErrors, needle: &str| {
-        e.0.iter().any(|x| x.path == "numerics.viscous_support_ratio" && x.message.contains(needle))
-    };
-    assert!(has(&errors(&["numerics.viscous_support_ratio=5"]), "exceeds numerics.support_ratio"));
-    assert!(has(&errors(&["numerics.viscous_support_ratio=1.5"]), "at least 2"));
-    let corrector = ["numerics.viscous_support_ratio=3", "numerics.viscous_solver=\"explicit_corrector\""];
-    assert!(has(&errors(&corrector), "explicit_corrector"));
-    let o = ["numerics.support_ratio=5".to_string(), "numerics.viscous_support_ratio=4".to_string()];
-    load_scene_str(&text, SceneFormat::Toml, "incline_periodic.toml", &o).expect("re = 5 l, viscous 4 l is valid");
 }

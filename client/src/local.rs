@@ -167,13 +167,15 @@ pub fn run(
     } else {
         println!("{}", manifest.message);
         println!(
-            "{} particles, {} steps, {:.3e} particle-steps/s on {} threads; max |n/n0-1| = {:.4}, max speed {:.3} m/s",
+            "{} particles, {} steps, {:.3e} particle-steps/s on {} threads; max |n/n0-1| = {:.4}, max speed {:.3} m/s, pressure ringing {:.4} (final {:.4})",
             manifest.particles.material,
             manifest.cost.steps,
             manifest.cost.particle_steps_per_second,
             manifest.cost.threads,
             manifest.accuracy.max_density_deviation,
-            manifest.accuracy.max_speed_m_s
+            manifest.accuracy.max_speed_m_s,
+            manifest.accuracy.pressure_ringing,
+            manifest.accuracy.final_pressure_ringing
         );
         println!("results in {}", out.display());
     }

@@ -520,6 +520,7 @@ function manifestTables(m) {
     ['final max speed (m/s)', fmt(a.final_max_speed_m_s)],
     ['steady-state residual', a.steady_state_residual === null ? '–' : fmt(a.steady_state_residual)],
     ['unconverged viscous steps', String(a.viscous_unconverged_steps ?? '–')],
+    ['pressure ringing (rms, largest / final)', a.pressure_ringing === undefined ? undefined : `${fmt(a.pressure_ringing)} / ${fmt(a.final_pressure_ringing)}`],
   ]);
   const cost = keyValues('Cost', [
     ['wall time', duration(c.wall_time_s)],

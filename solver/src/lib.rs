@@ -13,6 +13,7 @@ pub mod pairs;
 pub mod pipeline;
 pub mod probes;
 pub mod reduce;
+pub mod ringing;
 pub mod run;
 pub mod scene;
 pub mod stages;

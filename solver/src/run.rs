@@ -322,6 +322,8 @@ fn run_in_pool(
         final_max_speed_m_s: final_speed,
         steady_state_residual: (g_norm > 0.0 && stats.steps > 0).then(|| sim.last_max_acceleration() / g_norm),
         viscous_unconverged_steps: stats.viscous_unconverged_steps,
+        pressure_ringing: sim.ringing.max_rms,
+        final_pressure_ringing: sim.ringing.rms,
     };
     let message = match status {
         RunStatus::Succeeded => {

@@ -45,6 +45,14 @@ pub struct Accuracy {
     pub steady_state_residual: Option<f64>,
     /// Steps whose implicit viscous solve hit its iteration cap.
     pub viscous_unconverged_steps: u64,
+    /// Largest rms oscillation of the material's mean pressure about its running mean,
+    /// relative to that mean: the acoustic ringing of the weakly compressible scheme
+    /// (`ringing.rs`; 0 at rest, a few % in a steady flow, tens of % before a runaway).
+    #[serde(default)]
+    pub pressure_ringing: f64,
+    /// The same at the end of the run.
+    #[serde(default)]
+    pub final_pressure_ringing: f64,
 }
 
 /// Cost figures.

@@ -21,6 +21,7 @@ impl Simulation {
     ) {
         let material = self.state.material_count;
         self.last_compression = compression;
+        self.ringing.record(self.last_mean_pressure_pa, dt);
         let st = &mut self.stats;
         st.steps += 1;
         st.particle_steps += material as u64;
@@ -56,6 +57,7 @@ impl Simulation {
         if let Some(trip) = self.unplanned_loss_trip() {
             return Err(trip);
         }
+        self.last_mean_pressure_pa = scan.pressure_sum_pa / self.state.material_count.max(1) as f64;
         let st = &self.state;
         let material = st.material_count;
         let trip =
@@ -147,6 +149,7 @@ impl Simulation {
                     if outside {
                         scan.outside.get_or_insert(i);
                     }
+                    scan.pressure_sum_pa += st.pressure[i];
                     let excess = st.number_density[i] / n0 - 1.0;
                     reduce::keep_larger(&mut scan.compression, i, excess);
                     let interior = !free.get(i).copied().unwrap_or(false);
@@ -161,10 +164,30 @@ impl Simulation {
             all.outside = all.outside.or(p.outside);
             all.compression = reduce::later_if_larger(all.compression, p.compression);
             all.deviation = reduce::later_if_larger(all.deviation, p.deviation);
+            all.pressure_sum_pa += p.pressure_sum_pa;
         }
         all
     }
+
+    /// A guard's diagnosis with the pressure ringing added where the material's mean
+    /// pressure had been oscillating by more than `RINGING_WORTH_NAMING` (rms).
+    pub fn with_ringing(&self, mut trip: GuardTrip) -> GuardTrip {
+        let rms = self.ringing.rms;
+        if rms > RINGING_WORTH_NAMING {
+            trip.likely_cause.push_str(&format!(
+                "; before it, the material's mean pressure was ringing at {:.0} % rms about its running mean (the \
+                 weakly compressible layer's acoustic modes, pumped by fast shear: docs/accuracy.md, \"The steep \
+                 slopes ring\"), which takes the confinement of μ(I) away in the low phases",
+                100.0 * rms
+            ));
+        }
+        trip
+    }
 }
+
+/// The rms ringing a guard's diagnosis names (10 %: the steady incline layers that hold
+/// ring at 2–12 %, those that run away at 25–60 %).
+pub const RINGING_WORTH_NAMING: f64 = 0.10;
 
 /// What the guard pass found: first non-finite and first outside particle, and the
 /// largest compression and interior |n/n0 − 1| with their particles.
@@ -174,4 +197,7 @@ struct Scan {
     outside: Option<usize>,
     compression: Option<(usize, f64)>,
     deviation: Option<(usize, f64)>,
+    /// Σ p over the material, Pa (chunk sums added in chunk order: the same bits on any
+    /// number of threads).
+    pressure_sum_pa: f64,
 }

@@ -41,6 +41,7 @@ use crate::guards::GuardTrip;
 use crate::kernel::LatticeConstants;
 use crate::neighbours::{NeighbourList, Space};
 use crate::reduce;
+use crate::ringing::PressureRinging;
 use crate::scene::{NoiseControl, NumberDensityForm, RheologyKind, Scene};
 use crate::stages::continuity_density::hydrostatic_number_density;
 use crate::stages::mu_i::FrictionCurve;
@@ -87,6 +88,10 @@ pub struct Simulation {
     pub removals: Removals,
     /// Material emitted by the inlets.
     pub emissions: Emissions,
+    /// The oscillation of the material's mean pressure about its running mean.
+    pub ringing: PressureRinging,
+    /// The material's mean pressure after the last step's guard pass, Pa.
+    last_mean_pressure_pa: f64,
     plan: StagePlan,
     space: Space,
     solid: Solid,
@@ -166,6 +171,10 @@ impl Simulation {
         let plan = StagePlan::for_scene(scene);
         let mut state = State::from_discretised(discretise(scene), l);
         let n = state.len();
+        let heights = state.position[..state.material_count].iter().map(|r| r[1]);
+        let (low, high) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+        let ringing =
+            PressureRinging::new(if high >= low { high - low + l } else { 0.0 }, scene.numerics.sound_speed_m_s);
         let gravity = scene.physics.gravity.as_ref().map(|_| scene.gravity_vector());
         let rheology = match scene.physics.rheology {
             RheologyKind::MuI => Some(Rheology::MuI(FrictionCurve::new(scene.mu_i.as_ref().expect("validated")))),
@@ -244,6 +253,8 @@ impl Simulation {
             lattice,
             lattice_viscous,
             stats: RunStatistics { dt_min_s: f64::INFINITY, ..Default::default() },
+            ringing,
+            last_mean_pressure_pa: 0.0,
             gravity_work_j_per_m: 0.0,
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
@@ -317,7 +328,8 @@ impl Simulation {
         self.run(Stage::ParticleShifting, |s| s.shift_particles(dt));
         self.run(Stage::Outlets, Self::drain_outlets);
         self.run(Stage::Inlets, |s| s.feed_inlets(dt));
-        let compression = self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed))?;
+        let compression =
+            self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed)).map_err(|trip| self.with_ringing(trip))?;
 
         self.record_step(dt, limit, compression, moved.max_speed, viscous);
         Ok(StepReport {

@@ -185,8 +185,9 @@ impl Simulation {
     }
 }
 
-/// The rms ringing a guard's diagnosis names (10 %: the steady incline layers that hold
-/// ring at 2–12 %, those that run away at 25–60 %).
+/// The rms ringing a guard's diagnosis names (10 %: on the incline at H/l = 10 with the
+/// free-surface scheme the layers that hold end at up to 7.6 % (28°), those that run away
+/// at 23–42 %; docs/accuracy.md, "The steep slopes ring").
 pub const RINGING_WORTH_NAMING: f64 = 0.10;
 
 /// What the guard pass found: first non-finite and first outside particle, and the

@@ -37,11 +37,6 @@ impl PressureRinging {
         Self { time_constant_s: PERIODS_PER_TIME_CONSTANT * period, ..Default::default() }
     }
 
-    /// The running mean's time constant τ, s.
-    pub fn time_constant_s(&self) -> f64 {
-        self.time_constant_s
-    }
-
     /// Takes the mean pressure `mean_pa` after a step of `dt_s`. A mean pressure at 0 (no
     /// material under pressure) leaves the figures as they were.
     pub fn record(&mut self, mean_pa: f64, dt_s: f64) {

@@ -176,8 +176,8 @@ impl Simulation {
         if rms > RINGING_WORTH_NAMING {
             trip.likely_cause.push_str(&format!(
                 "; before it, the material's mean pressure was ringing at {:.0} % rms about its running mean (the \
-                 weakly compressible layer's acoustic modes, pumped by fast shear: docs/accuracy.md, \"The steep \
-                 slopes ring\"), which takes the confinement of μ(I) away in the low phases",
+                 weakly compressible scheme's acoustic modes, which grow with the flow's speed: docs/accuracy.md, \
+                 \"The steep slopes ring\")",
                 100.0 * rms
             ));
         }

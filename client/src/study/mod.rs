@@ -81,6 +81,8 @@ pub struct RunRecord {
     pub wall_time_s: f64,
     pub status: String,
     pub max_density_deviation: f64,
+    /// The run's pressure ringing at its end (`accuracy.final_pressure_ringing`).
+    pub pressure_ringing: f64,
     pub figures: Vec<(String, f64)>,
 }
 
@@ -188,6 +190,7 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
             wall_time_s: manifest.cost.wall_time_s,
             status: format!("{:?}", manifest.status).to_lowercase(),
             max_density_deviation: manifest.accuracy.max_density_deviation,
+            pressure_ringing: manifest.accuracy.final_pressure_ringing,
             figures,
         });
     }

@@ -49,8 +49,17 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
     let mut csv = String::new();
     let mut header: Vec<String> = keys.clone();
     header.extend(
-        ["spacing_m", "particles", "steps", "particle_steps", "wall_time_s", "status", "max_density_deviation"]
-            .map(String::from),
+        [
+            "spacing_m",
+            "particles",
+            "steps",
+            "particle_steps",
+            "wall_time_s",
+            "status",
+            "max_density_deviation",
+            "pressure_ringing",
+        ]
+        .map(String::from),
     );
     header.extend(figure_names.iter().cloned());
     csv.push_str(&header.join(","));
@@ -65,6 +74,7 @@ pub fn write(study: &Study, records: &[RunRecord], notes: &[String], out: &Path,
             format!("{:.3}", r.wall_time_s),
             r.status.clone(),
             format!("{:.5}", r.max_density_deviation),
+            format!("{:.5}", r.pressure_ringing),
         ]);
         row.extend(figure_names.iter().map(|n| {
             r.figure(n).map_or(String::new(), |v| if is_small(v) { format!("{v:.6e}") } else { format!("{v:.6}") })

@@ -8,10 +8,12 @@ mod common;
 use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};
 use grainflow_solver::guards::GuardTrip;
 use grainflow_solver::pipeline::Simulation;
+use grainflow_solver::scene::Scene;
 
 /// The thin incline layer (H = 0.029 m, H/l = 10) with the free-surface scheme at `theta`
-/// to 3 s, with the bed pressure sampled every 1 ms over its last 0.1 s.
-fn incline(theta: f64, label: &str) -> (f64, f64, Simulation) {
+/// to 3 s, with the bed pressure sampled every 1 ms over its last 0.1 s: the final ringing,
+/// the bed's half peak-to-peak over its mean, and the scene.
+fn incline(theta: f64, label: &str) -> (f64, f64, Scene) {
     let times: Vec<String> = (0..=100).map(|k| format!("{:.3}", 2.9 + 0.001 * k as f64)).collect();
     let probes =
         format!("probes=[{{ name = \"bed\", kind = \"wall_pressure\", y_m = 0.0, times_s = [{}] }}]", times.join(","));
@@ -42,7 +44,7 @@ fn incline(theta: f64, label: &str) -> (f64, f64, Simulation) {
     let bed: Vec<f64> = series.iter().map(|(_, p, n)| p / *n as f64).collect();
     let mean = bed.iter().sum::<f64>() / bed.len() as f64;
     let swing = (bed.iter().copied().fold(f64::MIN, f64::max) - bed.iter().copied().fold(f64::MAX, f64::min)) / 2.0;
-    (manifest.accuracy.final_pressure_ringing, swing / mean, Simulation::new(&scene))
+    (manifest.accuracy.final_pressure_ringing, swing / mean, scene)
 }
 
 /// A layer at rest starts with its pressure building from the lattice's and rings for
@@ -64,7 +66,7 @@ fn a_layer_at_rest_does_not_ring() {
 #[test]
 fn the_steep_thin_layer_rings_and_the_moderate_one_hardly() {
     let (moderate, moderate_bed, _) = incline(24.5, "ringing-24");
-    let (steep, steep_bed, mut sim) = incline(30.0, "ringing-30");
+    let (steep, steep_bed, scene) = incline(30.0, "ringing-30");
     println!("24.5°: ringing {moderate:.4}, bed ±{moderate_bed:.3}; 30°: ringing {steep:.4}, bed ±{steep_bed:.3}");
     // The bed trace, an independent reading of the same oscillation.
     assert!(steep_bed > 0.25 && moderate_bed < 0.05, "bed ±{steep_bed:.3} / ±{moderate_bed:.3}");
@@ -82,6 +84,7 @@ fn the_steep_thin_layer_rings_and_the_moderate_one_hardly() {
         limit: 0.0,
         likely_cause: "cause".into(),
     };
+    let mut sim = Simulation::new(&scene);
     assert_eq!(sim.with_ringing(trip.clone()).likely_cause, "cause");
     sim.ringing.rms = steep;
     let named = sim.with_ringing(trip).likely_cause;

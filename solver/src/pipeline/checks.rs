@@ -15,13 +15,14 @@ impl Simulation {
         &mut self,
         dt: f64,
         limit: StepLimit,
-        compression: (f64, f64),
+        readings: GuardReadings,
         max_speed: f64,
         viscous: Option<ViscousReport>,
     ) {
         let material = self.state.material_count;
+        let compression = readings.compression;
         self.last_compression = compression;
-        self.ringing.record(self.last_mean_pressure_pa, dt);
+        self.ringing.record(readings.mean_pressure_pa, dt);
         let st = &mut self.stats;
         st.steps += 1;
         st.particle_steps += material as u64;
@@ -43,9 +44,8 @@ impl Simulation {
         }
     }
 
-    /// Checks the guards after a step; returns (max compression, max |n/n0 − 1|) of interior
-    /// material particles.
-    pub(super) fn check_guards(&mut self, max_speed: f64) -> Result<(f64, f64), GuardTrip> {
+    /// Checks the guards after a step; returns what their pass over the material read.
+    pub(super) fn check_guards(&mut self, max_speed: f64) -> Result<GuardReadings, GuardTrip> {
         // Material that left the domain is removed and counted (the outlets stage has
         // done so already where the scene names outlets); the run fails only when the
         // unplanned losses pass the scene's fraction.
@@ -57,7 +57,6 @@ impl Simulation {
         if let Some(trip) = self.unplanned_loss_trip() {
             return Err(trip);
         }
-        self.last_mean_pressure_pa = scan.pressure_sum_pa / self.state.material_count.max(1) as f64;
         let st = &self.state;
         let material = st.material_count;
         let trip =
@@ -119,7 +118,10 @@ impl Simulation {
             ));
         }
         let deviation = scan.deviation.map_or(0.0, |(_, v)| v);
-        Ok((compression.max(0.0), deviation))
+        Ok(GuardReadings {
+            compression: (compression.max(0.0), deviation),
+            mean_pressure_pa: scan.pressure_sum_pa / material.max(1) as f64,
+        })
     }
 
     /// One pass over the material particles for every guard that reads them.
@@ -189,6 +191,14 @@ impl Simulation {
 /// free-surface scheme the layers that hold end at up to 7.6 % (28°), those that run away
 /// at 23–42 %; docs/accuracy.md, "The steep slopes ring").
 pub const RINGING_WORTH_NAMING: f64 = 0.10;
+
+/// What a step's guards read of the material, for its statistics.
+pub(super) struct GuardReadings {
+    /// Largest interior compression n*/n0 − 1 (0 if none) and |n/n0 − 1|.
+    pub compression: (f64, f64),
+    /// Mean pressure of the material, Pa.
+    pub mean_pressure_pa: f64,
+}
 
 /// What the guard pass found: first non-finite and first outside particle, and the
 /// largest compression and interior |n/n0 − 1| with their particles.

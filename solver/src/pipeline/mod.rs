@@ -90,8 +90,6 @@ pub struct Simulation {
     pub emissions: Emissions,
     /// The oscillation of the material's mean pressure about its running mean.
     pub ringing: PressureRinging,
-    /// The material's mean pressure after the last step's guard pass, Pa.
-    last_mean_pressure_pa: f64,
     plan: StagePlan,
     space: Space,
     solid: Solid,
@@ -254,7 +252,6 @@ impl Simulation {
             lattice_viscous,
             stats: RunStatistics { dt_min_s: f64::INFINITY, ..Default::default() },
             ringing,
-            last_mean_pressure_pa: 0.0,
             gravity_work_j_per_m: 0.0,
             initial_kinetic_energy_j_per_m: ke,
             last_kinetic_energy_j_per_m: ke,
@@ -328,10 +325,10 @@ impl Simulation {
         self.run(Stage::ParticleShifting, |s| s.shift_particles(dt));
         self.run(Stage::Outlets, Self::drain_outlets);
         self.run(Stage::Inlets, |s| s.feed_inlets(dt));
-        let compression =
+        let readings =
             self.timed(Stage::Guards, |s| s.check_guards(moved.max_speed)).map_err(|trip| self.with_ringing(trip))?;
 
-        self.record_step(dt, limit, compression, moved.max_speed, viscous);
+        self.record_step(dt, limit, readings, moved.max_speed, viscous);
         Ok(StepReport {
             dt_s: dt,
             limit,

@@ -7,7 +7,7 @@
 //! pressures (`symmetric_ghost`); the shipped water dam-break in its tank and against
 //! Koshizuka & Oka's experiment; the a = 0.5 column's plateau; the a = 1.25 column's
 //! summit with the full-stress viscous operator, with the surface fill and with its ghost
-//! pressures.
+//! pressures; Wendland's C2 kernel on the layer at rest.
 
 mod common;
 use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};
@@ -194,6 +194,43 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
                 assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
                 assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
             });
+        }
+    });
+}
+
+/// Wendland's C2 weight (`numerics.kernel = "wendland_c2"`, docs/method.md §2) through the
+/// whole free-surface machinery (fill columns, ghosts, filled gradient, wall mirror) on
+/// the same layer at rest, against the same references. It meets the bounds no
+/// better than the cubic: measured with the ghost pressures, H/l = 10: 1.39 % at worst
+/// under the top layer, the top layer +0.020 ρ g l (4 % of its half-layer weight; the
+/// cubic +0.001), bed 0.16 %, rise −0.015 l; H/l = 20: 2.02 %, −0.004 ρ g l, 0.20 %,
+/// −0.027 l. With the fill alone, H/l = 10: 1.83 %, +0.167 ρ g l, bed 0.02 %; H/l = 20:
+/// 2.43 %, +0.153 ρ g l, 0.25 %. Held to the bounds where it meets them (the bed
+/// under 1 %, the top particle within 0.25 l, every particle under the top layer within
+/// 2 % of its overburden: 1.21 % at worst), and elsewhere to the cubic's own held levels
+/// of the tests above (2.5 % under the top layer, a quarter of a layer's weight in the
+/// top layer with the fill), with the ghosts' top layer to a tenth of a layer's weight.
+#[test]
+fn wendland_c2_keeps_the_layer_at_rest_as_the_cubic_does() {
+    let mut ghost = FREE_SURFACE_SCHEME.to_vec();
+    ghost[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
+    ghost.push("numerics.kernel=\"wendland_c2\"");
+    let mut fill = FREE_SURFACE_SCHEME.to_vec();
+    fill.push("numerics.kernel=\"wendland_c2\"");
+    std::thread::scope(|s| {
+        for l in [0.0029, 0.00145] {
+            for (name, scheme, top_bound) in [("ghosts", ghost.clone(), 0.1), ("fill", fill.clone(), 0.25)] {
+                s.spawn(move || {
+                    let e = filled_layer_errors(l, &scheme);
+                    println!("C2 {name}, l = {l}: {e:?}");
+                    let LayerErrors { below, top_excess, below_overburden, bed, rise, .. } = e;
+                    assert!(below_overburden < 0.02, "{name}, l = {l}: against the overburden {below_overburden:.4}");
+                    assert!(below < 0.025, "{name}, l = {l}: worst pressure error under the top layer {below:.4}");
+                    assert!(top_excess.abs() < top_bound, "{name}, l = {l}: top layer off by {top_excess:.4} ρgl");
+                    assert!(bed < 0.01, "{name}, l = {l}: worst bed pressure error {bed:.4}");
+                    assert!(rise.abs() < 0.25, "{name}, l = {l}: top particle moved {rise:.3} l");
+                });
+            }
         }
     });
 }

@@ -2,7 +2,8 @@
 //! manifest) against what it stands for: a layer at rest does not ring; the thin incline
 //! layer with the free-surface scheme rings in its quarter-wave acoustic mode on the steep
 //! slope and hardly on the moderate one, as the bed pressure sampled every 1 ms shows
-//! independently (docs/accuracy.md, "The steep slopes ring"); a guard's diagnosis names it.
+//! independently (docs/accuracy.md, "The steep slopes ring"), and less than half as much
+//! with Wendland's C2 kernel; a guard's diagnosis names it.
 
 mod common;
 use common::{FREE_SURFACE_SCHEME, column, load, read_csv, run_scene};
@@ -13,7 +14,7 @@ use grainflow_solver::scene::Scene;
 /// The thin incline layer (H = 0.029 m, H/l = 10) with the free-surface scheme at `theta`
 /// to 3 s, with the bed pressure sampled every 1 ms over its last 0.1 s: the final ringing,
 /// the bed's half peak-to-peak over its mean, and the scene.
-fn incline(theta: f64, label: &str) -> (f64, f64, Scene) {
+fn incline(theta: f64, label: &str, extra: &[&str]) -> (f64, f64, Scene) {
     let times: Vec<String> = (0..=100).map(|k| format!("{:.3}", 2.9 + 0.001 * k as f64)).collect();
     let probes =
         format!("probes=[{{ name = \"bed\", kind = \"wall_pressure\", y_m = 0.0, times_s = [{}] }}]", times.join(","));
@@ -26,6 +27,7 @@ fn incline(theta: f64, label: &str) -> (f64, f64, Scene) {
         probes.as_str(),
     ];
     overrides.extend_from_slice(&FREE_SURFACE_SCHEME);
+    overrides.extend_from_slice(extra);
     let scene = load("incline_periodic.toml", &overrides);
     let (manifest, dir) = run_scene(&scene, label, 2);
     // The bed's mean pressure at each sample time, and its half peak-to-peak over its mean.
@@ -65,9 +67,14 @@ fn a_layer_at_rest_does_not_ring() {
 
 #[test]
 fn the_steep_thin_layer_rings_and_the_moderate_one_hardly() {
-    let (moderate, moderate_bed, _) = incline(24.5, "ringing-24");
-    let (steep, steep_bed, scene) = incline(30.0, "ringing-30");
+    let (moderate, moderate_bed, _) = incline(24.5, "ringing-24", &[]);
+    let (steep, steep_bed, scene) = incline(30.0, "ringing-30", &[]);
     println!("24.5°: ringing {moderate:.4}, bed ±{moderate_bed:.3}; 30°: ringing {steep:.4}, bed ±{steep_bed:.3}");
+    let (c2, c2_bed, _) = incline(30.0, "ringing-30-c2", &["numerics.kernel=\"wendland_c2\""]);
+    println!("30° with Wendland's C2: ringing {c2:.4}, bed ±{c2_bed:.3}");
+    // Wendland's C2 rings less than half as much on the steep slope, by both readings
+    // (measured: 0.205 against 0.485, bed ±0.247 against ±0.628).
+    assert!(c2 < 0.5 * steep && c2_bed < 0.5 * steep_bed, "C2: {c2:.4}, bed ±{c2_bed:.3}");
     // The bed trace, an independent reading of the same oscillation.
     assert!(steep_bed > 0.25 && moderate_bed < 0.05, "bed ±{steep_bed:.3} / ±{moderate_bed:.3}");
     assert!(steep > 0.15, "30°: {steep}");

@@ -161,9 +161,10 @@ impl Simulation {
     /// Builds particles and the pipeline of a validated scene.
     pub fn new(scene: &Scene) -> Self {
         let l = scene.numerics.particle_spacing_m;
-        let lattice = LatticeConstants::new(l, scene.support_radius_m());
+        let shape = scene.numerics.kernel;
+        let lattice = LatticeConstants::with_shape(l, scene.support_radius_m(), shape);
         let lattice_viscous = match scene.numerics.viscous_support_ratio {
-            Some(ratio) => LatticeConstants::new(l, ratio * l),
+            Some(ratio) => LatticeConstants::with_shape(l, ratio * l, shape),
             None => lattice,
         };
         let plan = StagePlan::for_scene(scene);

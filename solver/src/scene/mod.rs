@@ -10,7 +10,7 @@ mod validate;
 
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
 pub use numerics::{
-    ConfiningPressure, GhostPressure, NumberDensityForm, Numerics, ParticleShifting, PressureGradient,
+    ConfiningPressure, GhostPressure, KernelShape, NumberDensityForm, Numerics, ParticleShifting, PressureGradient,
     StrainRateGradient, ViscosityMean, ViscousOperator, ViscousSolver, WallMirror, WallNoSlip,
 };
 pub use validate::{SceneError, SceneErrors};

@@ -4,6 +4,8 @@
 use super::is_default;
 use serde::{Deserialize, Serialize};
 
+pub use crate::kernel::KernelShape;
+
 /// Numerical settings.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Numerics {
@@ -12,6 +14,11 @@ pub struct Numerics {
     /// Support radius over spacing, re/l.
     #[serde(default = "default_support_ratio")]
     pub support_ratio: f64,
+    /// The weight function of every operator: `cubic`, the paper's w = (1 − r/re)³, or
+    /// `wendland_c2`, Wendland's C2 (1 − r/re)⁴ (1 + 4 r/re), whose smoother sum lets the
+    /// steep incline layer ring less (docs/accuracy.md, "The kernel").
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub kernel: KernelShape,
     /// re/l of the viscous side alone (the wall's velocity mirror, the strain rate with the
     /// confining pressure, and the viscous operator), at most `support_ratio`; absent: the
     /// same as `support_ratio`. The pressure side (kernel sum, surface fill, wall pressure,

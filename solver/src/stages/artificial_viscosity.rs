@@ -30,7 +30,7 @@ pub fn apply(
     velocity: &[[f64; 2]],
     velocity_star: &mut [[f64; 2]],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let l = settings.spacing_m;
     // q/ρ per unit of (u_ij·r_ij)/(|r|² + 0.01 l²), times Δt and the gradient's d/n0.
     let coef = dt_s * ctx.lattice.gradient_coefficient() * settings.alpha * settings.sound_speed_m_s * l;
@@ -40,7 +40,7 @@ pub fn apply(
             let i = c * CHUNK + k;
             let ui = velocity[i];
             let mut du = [0.0; 2];
-            for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), re, |p| {
+            for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), kernel, |p| {
                 let uj = velocity[p.j];
                 // d points from i to j: the pair approaches where (u_i − u_j)·d > 0.
                 // (Branch-free: a receding pair gives q = 0.)

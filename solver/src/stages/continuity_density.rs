@@ -45,10 +45,10 @@ pub fn advance_number_density(
     density: &mut [f64],
     kernel_sum: &mut [f64],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let n0 = ctx.lattice.n0;
     let coef = ctx.lattice.gradient_coefficient();
-    let diffusion = settings.dt_s * settings.diffusion * 0.5 * re * settings.sound_speed_m_s;
+    let diffusion = settings.dt_s * settings.diffusion * 0.5 * kernel.support_radius_m * settings.sound_speed_m_s;
     let laplacian = ctx.lattice.laplacian_coefficient();
     // The diffusion acts on φ = (n/n0)^γ, which the Tait equation makes linear in p, so its
     // hydrostatic part 7 g·r / c0² is exactly linear and a layer at rest is left alone.
@@ -65,7 +65,7 @@ pub fn advance_number_density(
             let mut grad = [[0.0f64; 2]; 2];
             let mut moment = [0.0; 3];
             let (mut w_sum, mut diffused) = (0.0, 0.0);
-            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), kernel, |p| {
                 w_sum += p.w;
                 let uj = if p.j < material { velocity[p.j] } else { [0.0; 2] };
                 let (du, s, d) = ([uj[0] - ui[0], uj[1] - ui[1]], p.w_over_r2, p.d);

@@ -23,7 +23,7 @@ pub mod wall_motion;
 pub mod wall_velocity;
 pub mod well_posedness;
 
-use crate::kernel::LatticeConstants;
+use crate::kernel::{Kernel, LatticeConstants};
 use crate::neighbours::{NeighbourList, Space};
 
 /// What every stage reads: lattice constants, space and this step's neighbour list.
@@ -36,6 +36,11 @@ pub struct StageContext<'a> {
 impl StageContext<'_> {
     pub fn support_radius(&self) -> f64 {
         self.lattice.support_radius_m
+    }
+
+    /// The weight function of the lattice constants, with its support radius.
+    pub fn kernel(&self) -> Kernel {
+        self.lattice.kernel()
     }
 }
 

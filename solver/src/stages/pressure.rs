@@ -3,7 +3,6 @@
 //! the optional pressure-smoothing noise control.
 
 use super::StageContext;
-use crate::kernel::weight;
 use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS};
 use rayon::prelude::*;
 
@@ -61,7 +60,7 @@ pub fn smooth(
     source: &mut Vec<f64>,
     pressure: &mut [f64],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     source.clear();
     source.extend_from_slice(pressure);
     let source = &*source;
@@ -74,7 +73,7 @@ pub fn smooth(
             let (mut sum, mut wsum) = (source[i], 1.0);
             for &j in ctx.neighbours.neighbours(i) {
                 let d = ctx.space.delta(position[i], position[j as usize]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                let w = kernel.weight((d[0] * d[0] + d[1] * d[1]).sqrt());
                 // With `hydrostatic` (ρ g), each neighbour's pressure is carried to the
                 // particle's height first, so a hydrostatic field is left as it is.
                 let carried = match hydrostatic {
@@ -129,7 +128,7 @@ fn extrapolate(
     owners: usize,
     pressure: &mut [f64],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let (fluid, walls) = pressure.split_at_mut(material);
     let fluid: &[f64] = fluid;
     walls[..owners - material].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
@@ -143,7 +142,7 @@ fn extrapolate(
                     continue;
                 }
                 let d = ctx.space.delta(position[j], position[i]);
-                let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+                let w = kernel.weight((d[0] * d[0] + d[1] * d[1]).sqrt());
                 sum += w * (fluid[j] + density * (g[0] * d[0] + g[1] * d[1]));
                 wsum += w;
             }

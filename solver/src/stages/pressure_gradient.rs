@@ -40,7 +40,7 @@ pub fn correct_velocity(
     memory: Option<&mut [[f64; 2]]>,
     velocity: &mut [[f64; 2]],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
     let with_moment = form.reads_moment();
@@ -52,7 +52,7 @@ pub fn correct_velocity(
             let pi = position[i];
             let reference = memory.as_deref().map(|m| m[k]);
             let mut sums = GradientSums::new(pressure[i], reference);
-            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), kernel, |p| {
                 sums.add(&p, pressure[p.j], with_moment);
             });
             if let Some(points) = surface {
@@ -102,14 +102,14 @@ impl GradientSums {
     /// (`surface_points.rs`) that lie within re.
     #[inline(never)]
     fn add_surface_points(&mut self, ctx: &StageContext, points: &[[f64; 2]], i: usize, pi: [f64; 2], material: usize) {
-        let re = ctx.support_radius();
+        let kernel = ctx.kernel();
         let mut add = |v: [f64; 2]| {
             if v[0].is_nan() {
                 return;
             }
             let d = ctx.space.delta(pi, v);
             let r2 = d[0] * d[0] + d[1] * d[1];
-            let w = crate::kernel::weight(r2.sqrt(), re);
+            let w = kernel.weight(r2.sqrt());
             if w > 0.0 {
                 let s = w / r2;
                 self.direction[0] += s * d[0];
@@ -139,7 +139,7 @@ impl GradientSums {
     /// pressures are set by geometry alone: an owner's pressure noise does not reach them.
     #[inline(never)]
     fn add_fill(&mut self, ctx: &StageContext, fill: &Fill, position: &[[f64; 2]], i: usize, form: PressureGradient) {
-        let re = ctx.support_radius();
+        let kernel = ctx.kernel();
         let l = ctx.lattice.spacing_m;
         let (columns, weight) = (fill.columns, fill.weight_pa_m);
         let material = columns.len();
@@ -149,7 +149,7 @@ impl GradientSums {
             let per_spacing = (weight[0] * column.normal[0] + weight[1] * column.normal[1]).max(0.0) * l;
             for (k, v) in column_points(column, d, l).enumerate() {
                 let r2 = v[0] * v[0] + v[1] * v[1];
-                let w = crate::kernel::weight(r2.sqrt(), re);
+                let w = kernel.weight(r2.sqrt());
                 if w > 0.0 {
                     let s = w / r2;
                     self.moment[0] += s * v[0] * v[0];
@@ -295,7 +295,7 @@ fn fused<const UNIFORM: bool>(
     memory: Option<&mut [[f64; 2]]>,
     out: &mut [[f64; 2]],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let gradient_coefficient = ctx.lattice.gradient_coefficient();
     let coef = gradient_coefficient * dt_over_density;
     let with_moment = form.reads_moment();
@@ -308,7 +308,7 @@ fn fused<const UNIFORM: bool>(
             let (pi, ui, eta_i) = (position[i], source[i], eta[i]);
             let mut sums = GradientSums::new(pressure[i], memory.as_deref().map(|m| m[k]));
             let mut lap = [0.0; 2];
-            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), re, |p| {
+            for_each_gradient_pair(ctx.space, position, pi, ctx.neighbours.neighbours(i), kernel, |p| {
                 sums.add(&p, pressure[p.j], with_moment);
                 // As the `explicit` update: a no-slip wall carries the material's own
                 // stress; entries beyond re have w = 0 and add exact zeros.

@@ -41,21 +41,19 @@ pub fn concentration(
     with_kernel_sum_gradient: bool,
     out: &mut [Concentration],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let coef = ctx.lattice.gradient_coefficient();
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, slot) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let (mut n, mut g, mut gn) = (0.0, [0.0; 2], [0.0; 2]);
-            for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), re, |p| {
+            for_each_gradient_pair(ctx.space, position, position[i], ctx.neighbours.neighbours(i), kernel, |p| {
                 n += p.w;
                 g[0] += p.d[0] * p.w_over_r2;
                 g[1] += p.d[1] * p.w_over_r2;
-                // w = (1 − r/re)³: ∂w/∂r_i = 3 (1 − r/re)² (r_j − r_i) / (re r) for r < re.
+                // ∂w/∂r_i = (−w'(r) / r) (r_j − r_i) for r < re.
                 if with_kernel_sum_gradient && p.w > 0.0 {
-                    let r = p.r2.sqrt();
-                    let q = 1.0 - r / re;
-                    let s = 3.0 * q * q / (re * r);
+                    let s = kernel.slope_over_r(p.r2.sqrt());
                     gn[0] += s * p.d[0];
                     gn[1] += s * p.d[1];
                 }

@@ -37,7 +37,7 @@ pub fn strain_rate_norm(
     confining_pressure: &mut [f64],
     weights: Option<&mut [f32]>,
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let coef = ctx.lattice.gradient_coefficient();
     let corrected_form = form == StrainRateGradient::Corrected;
     let nl = ctx.neighbours;
@@ -56,7 +56,7 @@ pub fn strain_rate_norm(
                 let mut moment = [0.0; 3];
                 let (mut psum, mut wsum) = (pressure[i], 1.0);
                 let row = nl.start[i] - offset;
-                for_each_gradient_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
+                for_each_gradient_pair(ctx.space, position, pi, nl.neighbours(i), kernel, |p| {
                     if let Some(w) = weights.as_deref_mut() {
                         w[row + p.entry] = p.w as f32;
                     }

@@ -35,12 +35,12 @@ fn mandel(d: [f64; 2], r2: f64) -> [f64; 3] {
 
 /// Writes 𝒫_i of the first `material` particles, from all their neighbours at `position`.
 pub fn corrections(ctx: &StageContext, position: &[[f64; 2]], material: usize, out: &mut Vec<Correction>) {
-    let (re, nl) = (ctx.support_radius(), ctx.neighbours);
+    let (kernel, nl) = (ctx.kernel(), ctx.neighbours);
     let scale = 8.0 / (ctx.lattice.lambda_m2 * ctx.lattice.n0);
     out.resize(material, IDENTITY);
     out.par_iter_mut().enumerate().for_each(|(i, p)| {
         let mut q = [0.0; 6]; // [00, 01, 02, 11, 12, 22]
-        for_each_pair(ctx.space, position, position[i], nl.neighbours(i), re, |pair| {
+        for_each_pair(ctx.space, position, position[i], nl.neighbours(i), kernel, |pair| {
             if pair.w > 0.0 {
                 let m = mandel(pair.d, pair.r2);
                 let f = scale * pair.w * pair.r2;
@@ -197,13 +197,14 @@ mod tests {
     fn correction_maps_the_lattice_moments_to_the_isotropic_ones() {
         let (l, re) = (1.0, 4.0);
         let lattice = LatticeConstants::new(l, re);
+        let kernel = lattice.kernel();
         let scale = 8.0 / (lattice.lambda_m2 * lattice.n0);
         let mut q = [0.0; 6];
         for dj in -5i32..=5 {
             for di in -5i32..=5 {
                 let d = [di as f64, dj as f64];
                 let r2 = d[0] * d[0] + d[1] * d[1];
-                let w = if r2 > 0.0 { crate::kernel::weight(r2.sqrt(), re) } else { 0.0 };
+                let w = if r2 > 0.0 { kernel.weight(r2.sqrt()) } else { 0.0 };
                 if w > 0.0 {
                     let m = mandel(d, r2);
                     let f = scale * w * r2;

@@ -9,7 +9,7 @@
 
 use super::StageContext;
 use super::surface_points::{OUTER_LAYER_DENSITY_RATIO, towards_neighbours};
-use crate::kernel::weight;
+use crate::kernel::Kernel;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
 
@@ -37,9 +37,9 @@ impl Column {
 /// on a flat surface, 0.91 n0 one layer in) get the points k l ν with k l < re that no
 /// real particle occupies.
 pub fn place_columns(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out: &mut [Column]) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let (n0, l) = (ctx.lattice.n0, ctx.lattice.spacing_m);
-    let reach = ((re / l - 1e-9).floor() as usize).min(MAX_COLUMN);
+    let reach = ((kernel.support_radius_m / l - 1e-9).floor() as usize).min(MAX_COLUMN);
     let occupied2 = (OCCUPIED_SPACINGS * l).powi(2);
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, column) in chunk.iter_mut().enumerate() {
@@ -48,7 +48,7 @@ pub fn place_columns(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f6
             if kernel_sum[i] >= OUTER_LAYER_DENSITY_RATIO * n0 {
                 continue;
             }
-            let (towards, length) = towards_neighbours(ctx, position, i, re);
+            let (towards, length) = towards_neighbours(ctx, position, i, kernel);
             if length == 0.0 {
                 continue;
             }
@@ -83,18 +83,18 @@ pub fn complete(
     cap: f64,
     out: &mut [f64],
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let l = ctx.lattice.spacing_m;
     let material = out.len();
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, slot) in chunk.iter_mut().enumerate() {
             let i = c * CHUNK + k;
-            let mut n = column_weight(columns[i], [0.0; 2], l, re);
+            let mut n = column_weight(columns[i], [0.0; 2], l, kernel);
             for &j in ctx.neighbours.neighbours(i) {
                 let j = j as usize;
                 if j < material && columns[j].count > 0 {
                     let d = ctx.space.delta(position[i], position[j]);
-                    n += column_weight(columns[j], d, l, re);
+                    n += column_weight(columns[j], d, l, kernel);
                 }
             }
             *slot = kernel_sum[i] + n.min((cap - kernel_sum[i]).max(0.0));
@@ -103,8 +103,8 @@ pub fn complete(
 }
 
 /// Σ_k w(|d + k l ν|) over the points of a column whose owner is at `d` from the particle.
-fn column_weight(column: Column, d: [f64; 2], l: f64, re: f64) -> f64 {
-    column_points(column, d, l).map(|[x, y]| weight((x * x + y * y).sqrt(), re)).sum()
+fn column_weight(column: Column, d: [f64; 2], l: f64, kernel: Kernel) -> f64 {
+    column_points(column, d, l).map(|[x, y]| kernel.weight((x * x + y * y).sqrt())).sum()
 }
 
 /// The offsets d + k l ν (m) from a particle of the points of a column whose owner is at
@@ -126,9 +126,12 @@ mod tests {
         // its column's points are at (−1, 1 + k) l from it.
         let (l, re) = (1.0, 4.0);
         let column = Column { normal: [0.0, 1.0], count: 3 };
-        let got = column_weight(column, [-1.0, 1.0], l, re);
-        let want: f64 = (1..=3).map(|k| weight((1.0f64 + (1.0 + k as f64).powi(2)).sqrt(), re)).sum();
-        assert!((got - want).abs() < 1e-15, "{got} against {want}");
-        assert_eq!(column_weight(Column::NONE, [0.0, 0.0], l, re), 0.0);
+        for shape in [crate::kernel::KernelShape::Cubic, crate::kernel::KernelShape::WendlandC2] {
+            let kernel = Kernel { shape, support_radius_m: re };
+            let got = column_weight(column, [-1.0, 1.0], l, kernel);
+            let want: f64 = (1..=3).map(|k| kernel.weight((1.0f64 + (1.0 + k as f64).powi(2)).sqrt())).sum();
+            assert!((got - want).abs() < 1e-15, "{got} against {want}");
+            assert_eq!(column_weight(Column::NONE, [0.0, 0.0], l, kernel), 0.0);
+        }
     }
 }

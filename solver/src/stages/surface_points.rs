@@ -8,7 +8,7 @@
 //! in the spirit of the space-potential particles of Tsukamoto et al. 2016).
 
 use super::StageContext;
-use crate::kernel::weight;
+use crate::kernel::Kernel;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
 
@@ -21,11 +21,11 @@ pub const NO_POINT: [f64; 2] = [f64::NAN, f64::NAN];
 /// Σ_j w_ij r_ij over particle i's neighbours and its length: the neighbours lie inward,
 /// so the outward normal of a surface particle is minus this direction.
 #[inline]
-pub fn towards_neighbours(ctx: &StageContext, position: &[[f64; 2]], i: usize, re: f64) -> ([f64; 2], f64) {
+pub fn towards_neighbours(ctx: &StageContext, position: &[[f64; 2]], i: usize, kernel: Kernel) -> ([f64; 2], f64) {
     let mut towards = [0.0; 2];
     for &j in ctx.neighbours.neighbours(i) {
         let d = ctx.space.delta(position[i], position[j as usize]);
-        let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+        let w = kernel.weight((d[0] * d[0] + d[1] * d[1]).sqrt());
         towards[0] += w * d[0];
         towards[1] += w * d[1];
     }
@@ -35,7 +35,7 @@ pub fn towards_neighbours(ctx: &StageContext, position: &[[f64; 2]], i: usize, r
 /// Writes the surface point of each material particle `0..out.len()` (NO_POINT where it
 /// has none) from its kernel sum and the positions it was found at.
 pub fn place(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out: &mut [[f64; 2]]) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let (n0, l) = (ctx.lattice.n0, ctx.lattice.spacing_m);
     out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, point) in chunk.iter_mut().enumerate() {
@@ -44,7 +44,7 @@ pub fn place(ctx: &StageContext, position: &[[f64; 2]], kernel_sum: &[f64], out:
             if kernel_sum[i] >= OUTER_LAYER_DENSITY_RATIO * n0 {
                 continue;
             }
-            let (towards, length) = towards_neighbours(ctx, position, i, re);
+            let (towards, length) = towards_neighbours(ctx, position, i, kernel);
             if length > 0.0 {
                 let p = position[i];
                 *point = [p[0] - 0.5 * l * towards[0] / length, p[1] - 0.5 * l * towards[1] / length];

@@ -240,7 +240,7 @@ impl Viscous {
         solid_velocity: &[[f64; 2]],
         velocity: &mut [[f64; 2]],
     ) {
-        let (re, nl, mean) = (ctx.support_radius(), ctx.neighbours, self.mean);
+        let (kernel, nl, mean) = (ctx.kernel(), ctx.neighbours, self.mean);
         let moment = &self.moment;
         let src = &velocity[..material];
         self.next.resize(material, [0.0; 2]);
@@ -250,7 +250,7 @@ impl Viscous {
                 let (pi, ui, eta_i) = (position[i], src[i], viscosity[i]);
                 let mut s = ui;
                 let uniform_scale = scale * eta_i;
-                for_each_pair(ctx.space, position, pi, nl.neighbours(i), re, |p| {
+                for_each_pair(ctx.space, position, pi, nl.neighbours(i), kernel, |p| {
                     // A no-slip wall carries the material's own stress: solid neighbours
                     // (j >= material) use the material particle's viscosity. Entries
                     // beyond re have w = 0 and add exact zeros.

@@ -11,7 +11,6 @@
 
 use super::StageContext;
 use super::viscous::{ViscousReport, pair_viscosity};
-use crate::kernel::weight;
 use crate::neighbours::{CHUNK, ELEMENTWISE_MIN_CHUNKS, NeighbourList};
 use crate::scene::ViscosityMean;
 use rayon::prelude::*;
@@ -241,7 +240,7 @@ impl System {
         solid_velocity: &[[f64; 2]],
         u: &[[f64; 2]],
     ) -> [f64; 3] {
-        let (re, nl) = (ctx.support_radius(), ctx.neighbours);
+        let (kernel, nl) = (ctx.kernel(), ctx.neighbours);
         let inc = &self.increment;
         let coef = nl.entry_chunks_mut(material, &mut self.coef);
         let stored = std::mem::take(&mut self.stored_weights);
@@ -266,7 +265,7 @@ impl System {
                             coef[e - offset] as f64
                         } else {
                             let dv = ctx.space.delta(pi, position[j]);
-                            weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt(), re)
+                            kernel.weight((dv[0] * dv[0] + dv[1] * dv[1]).sqrt())
                         };
                         // A no-slip wall carries the material's own stress: solid
                         // neighbours (j >= material) use the material particle's viscosity.

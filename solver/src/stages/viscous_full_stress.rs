@@ -15,7 +15,6 @@ use super::StageContext;
 use super::stress_moment::{Correction, pair_tensor};
 use super::viscous::{FULL_STRESS_FACTOR, ViscousReport, pair_viscosity};
 use super::viscous_cg::{System, matvec, ordered_sum, row_sums, times};
-use crate::kernel::weight;
 use crate::neighbours::{CHUNK, NeighbourList};
 use crate::scene::ViscosityMean;
 use rayon::prelude::*;
@@ -69,7 +68,7 @@ impl System {
         solid_velocity: &[[f64; 2]],
         u: &[[f64; 2]],
     ) -> [f64; 3] {
-        let (re, nl) = (ctx.support_radius(), ctx.neighbours);
+        let (kernel, nl) = (ctx.kernel(), ctx.neighbours);
         let inc = &self.increment;
         let weights = std::mem::take(&mut self.stored_weights).then_some(&self.coef[..]);
         let blocks = nl.entry_chunks_mut(material, &mut self.block);
@@ -95,7 +94,7 @@ impl System {
                         let r2 = d[0] * d[0] + d[1] * d[1];
                         let w = match weights {
                             Some(stored) => stored[e] as f64,
-                            None => weight(r2.sqrt(), re),
+                            None => kernel.weight(r2.sqrt()),
                         };
                         // A no-slip wall carries the material's own stress: solid
                         // neighbours (j >= material) use the material particle's viscosity.

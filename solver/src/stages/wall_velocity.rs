@@ -18,7 +18,7 @@
 //! takes −ū s / s̄, so a linear shear is read exactly in every material row.
 
 use super::StageContext;
-use crate::kernel::weight;
+use crate::kernel::Kernel;
 use crate::neighbours::CHUNK;
 use rayon::prelude::*;
 
@@ -37,7 +37,7 @@ pub fn mirror_velocity(
     wall_velocity: Option<&[[f64; 2]]>,
     solid_velocity: &mut Vec<[f64; 2]>,
 ) {
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     solid_velocity.resize(position.len(), [0.0; 2]);
     solid_velocity[..material].copy_from_slice(&velocity[..material]);
     if linear {
@@ -48,7 +48,7 @@ pub fn mirror_velocity(
     solid_velocity[material..owners].par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
-            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, re);
+            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, kernel);
             if wsum == 0.0 {
                 *out = [0.0; 2];
                 continue;
@@ -87,7 +87,7 @@ fn material_sums(
     velocity: &[[f64; 2]],
     material: usize,
     i: usize,
-    re: f64,
+    kernel: Kernel,
 ) -> ([f64; 2], f64, [f64; 2]) {
     let (mut sum, mut wsum, mut towards) = ([0.0; 2], 0.0, [0.0; 2]);
     for &j in ctx.neighbours.neighbours(i) {
@@ -96,7 +96,7 @@ fn material_sums(
             continue;
         }
         let d = ctx.space.delta(position[i], position[j]);
-        let w = weight((d[0] * d[0] + d[1] * d[1]).sqrt(), re);
+        let w = kernel.weight((d[0] * d[0] + d[1] * d[1]).sqrt());
         sum[0] += w * velocity[j][0];
         sum[1] += w * velocity[j][1];
         wsum += w;
@@ -136,13 +136,13 @@ struct Sources<'a> {
 /// `mirror_velocity` with the profile continued linearly through the wall.
 fn linear_mirror(ctx: &StageContext, sources: &Sources, tangential_only: bool, solid_velocity: &mut [[f64; 2]]) {
     let Sources { position, velocity, material, owners, mirror, wall_velocity } = *sources;
-    let re = ctx.support_radius();
+    let kernel = ctx.kernel();
     let depth = 0.5 * ctx.lattice.spacing_m;
     let mut parts = vec![LinearMirror::default(); owners - material];
     parts.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
         for (k, out) in chunk.iter_mut().enumerate() {
             let i = material + c * CHUNK + k;
-            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, re);
+            let (sum, wsum, towards) = material_sums(ctx, position, velocity, material, i, kernel);
             let length = towards[0].hypot(towards[1]);
             let own = wall_velocity.map_or([0.0; 2], |w| w[i]);
             if wsum == 0.0 || length == 0.0 {

@@ -9,7 +9,7 @@
 
 use super::StageContext;
 use super::moment::{corrected, try_corrected};
-use super::surface_fill::{Column, column_points};
+use super::surface_fill::{Column, for_each_fill_point};
 use crate::neighbours::CHUNK;
 use crate::pairs::{Pair, for_each_gradient_pair};
 use crate::scene::{PressureGradient, ViscosityMean};
@@ -140,38 +140,23 @@ impl GradientSums {
     #[inline(never)]
     fn add_fill(&mut self, ctx: &StageContext, fill: &Fill, position: &[[f64; 2]], i: usize, form: PressureGradient) {
         let kernel = ctx.kernel();
-        let l = ctx.lattice.spacing_m;
-        let (columns, weight) = (fill.columns, fill.weight_pa_m);
-        let material = columns.len();
         let ghosts = form == PressureGradient::SymmetricGhost;
-        let mut add = |column: Column, d: [f64; 2]| {
-            // The pressure gained per spacing of depth along −ν.
-            let per_spacing = (weight[0] * column.normal[0] + weight[1] * column.normal[1]).max(0.0) * l;
-            for (k, v) in column_points(column, d, l).enumerate() {
-                let r2 = v[0] * v[0] + v[1] * v[1];
-                let w = kernel.weight(r2.sqrt());
-                if w > 0.0 {
-                    let s = w / r2;
-                    self.moment[0] += s * v[0] * v[0];
-                    self.moment[1] += s * v[0] * v[1];
-                    self.moment[2] += s * v[1] * v[1];
-                    if ghosts {
-                        let ghost = -(k as f64 + 0.5) * per_spacing;
-                        self.weighted[0] += s * ghost * v[0];
-                        self.weighted[1] += s * ghost * v[1];
-                        self.direction[0] += s * v[0];
-                        self.direction[1] += s * v[1];
-                    }
+        for_each_fill_point(ctx, position, fill.columns, fill.weight_pa_m, i, |v, ghost| {
+            let r2 = v[0] * v[0] + v[1] * v[1];
+            let w = kernel.weight(r2.sqrt());
+            if w > 0.0 {
+                let s = w / r2;
+                self.moment[0] += s * v[0] * v[0];
+                self.moment[1] += s * v[0] * v[1];
+                self.moment[2] += s * v[1] * v[1];
+                if ghosts {
+                    self.weighted[0] += s * ghost * v[0];
+                    self.weighted[1] += s * ghost * v[1];
+                    self.direction[0] += s * v[0];
+                    self.direction[1] += s * v[1];
                 }
             }
-        };
-        add(columns[i], [0.0; 2]);
-        for &j in ctx.neighbours.neighbours(i) {
-            let j = j as usize;
-            if j < material && columns[j].count > 0 {
-                add(columns[j], ctx.space.delta(position[i], position[j]));
-            }
-        }
+        });
     }
 
     /// ∇p (Pa/m) of the `consistent` form's linear part, the memory of the next step.

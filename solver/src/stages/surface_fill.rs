@@ -107,6 +107,39 @@ fn column_weight(column: Column, d: [f64; 2], l: f64, kernel: Kernel) -> f64 {
     column_points(column, d, l).map(|[x, y]| kernel.weight((x * x + y * y).sqrt())).sum()
 }
 
+/// Calls `f(v, ghost)` for each point of the columns of particle i and of its material
+/// neighbours (`columns` of the material, in order: i's own first), with v the point's
+/// offset from particle i (m) and `ghost` the hydrostatic pressure continued across the
+/// surface plane half a spacing above the column's owner (Pa): point k of a column of
+/// outward normal ν lies (k − ½) l above that plane and carries −(k − ½) l max(0, w·ν),
+/// w = −ρ g (`weight_pa_m`), a tension that makes the field seen across the surface the
+/// linear one with p = 0 on the plane.
+pub fn for_each_fill_point(
+    ctx: &StageContext,
+    position: &[[f64; 2]],
+    columns: &[Column],
+    weight_pa_m: [f64; 2],
+    i: usize,
+    mut f: impl FnMut([f64; 2], f64),
+) {
+    let l = ctx.lattice.spacing_m;
+    let material = columns.len();
+    let mut add = |column: Column, d: [f64; 2]| {
+        // The pressure gained per spacing of depth along −ν.
+        let per_spacing = (weight_pa_m[0] * column.normal[0] + weight_pa_m[1] * column.normal[1]).max(0.0) * l;
+        for (k, v) in column_points(column, d, l).enumerate() {
+            f(v, -(k as f64 + 0.5) * per_spacing);
+        }
+    };
+    add(columns[i], [0.0; 2]);
+    for &j in ctx.neighbours.neighbours(i) {
+        let j = j as usize;
+        if j < material && columns[j].count > 0 {
+            add(columns[j], ctx.space.delta(position[i], position[j]));
+        }
+    }
+}
+
 /// The offsets d + k l ν (m) from a particle of the points of a column whose owner is at
 /// `d` from it, k = 1 … count.
 pub fn column_points(column: Column, d: [f64; 2], l: f64) -> impl Iterator<Item = [f64; 2]> {

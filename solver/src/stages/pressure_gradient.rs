@@ -129,14 +129,12 @@ impl GradientSums {
         }
     }
 
-    /// Adds the points of the columns of particle i and of its material neighbours
-    /// (`surface_fill.rs`) within re: to the moment matrix alone for `symmetric_filled`
-    /// (the filled matrix it corrects by); for `symmetric_ghost` to every sum, as ghost
-    /// particles at the hydrostatic pressure continued across the surface plane half a
-    /// spacing above their owner: point k of a column of outward normal ν lies (k − ½) l
-    /// above that plane and carries −(k − ½) l max(0, −ρ g·ν), a tension that makes the
-    /// field seen across the surface the linear one with p = 0 on the plane. The ghost
-    /// pressures are set by geometry alone: an owner's pressure noise does not reach them.
+    /// Adds the points of the columns of particle i and of its material neighbours within
+    /// re (`surface_fill::for_each_fill_point`): to the moment matrix alone for
+    /// `symmetric_filled` (the filled matrix it corrects by); for `symmetric_ghost` to every
+    /// sum, as ghost particles at the hydrostatic pressure that helper continues across the
+    /// surface. The ghost pressures are set by geometry alone: an owner's pressure noise
+    /// does not reach them.
     #[inline(never)]
     fn add_fill(&mut self, ctx: &StageContext, fill: &Fill, position: &[[f64; 2]], i: usize, form: PressureGradient) {
         let kernel = ctx.kernel();

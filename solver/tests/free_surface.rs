@@ -509,7 +509,9 @@ fn surface_fill_raises_the_columns_summit_and_keeps_its_runout() {
 /// experiment; its runout, shortened by the spreading's added resistance, stays within
 /// 10 % of the Laplacian's. Measured: summit 0.0264 m (−39.6 %) → 0.0359 m (−18.0 %),
 /// runout 0.0825 → 0.0775 m (−6.1 %; at l = 1.77 mm 0.0937 → 0.0866 m). The study at
-/// a = 0.5 to 4 and two spacings is in docs/accuracy.md.
+/// a = 0.5 to 4 and two spacings is in docs/accuracy.md. These are deposits at the case's
+/// Courant number 0.25: with these treatments the full stress's collapse hangs on the
+/// step (`tests/time_step.rs`), and the summit at Courant 0.0625 is 0.0400 m.
 #[test]
 fn full_stress_raises_the_columns_summit_toward_the_experiment() {
     let deposit = |operator: &str| {

@@ -211,6 +211,9 @@ fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     // A column centred on x = 0 spreads both ways (half width L); one against a wall at
     // its left spreads one way (width L).
     let (centre, half_width) = if lo[0] < 0.0 { (0.0, hi[0]) } else { (lo[0], hi[0] - lo[0]) };
+    let bin_m = scene.probes.iter().find(|p| p.name == probe).and_then(|p| p.bin_m).unwrap_or(2.0 * l);
+    let occupied: Vec<f64> = rows.iter().filter(|r| r[ct] == last).map(|r| r[cx]).collect();
+    let toe = contiguous_front(&occupied, centre, bin_m);
     let aspect = (hi[1] - lo[1]) / half_width;
     // Lube et al. (2005, Phys. Rev. E 72, 041301), 2D columns: ΔL/L = 1.2 a for a ≲ 2.3,
     // 1.9 a^(2/3) above.
@@ -221,10 +224,29 @@ fn collapse(scene: &Scene, dir: &Path, probe: &str) -> Vec<(String, f64)> {
     vec![
         ("aspect_ratio".into(), aspect),
         ("runout_m".into(), front - centre),
+        ("runout_contiguous_m".into(), toe - centre),
         ("final_height_m".into(), height),
         ("scaling_law_runout_m".into(), half_width * (1.0 + spread)),
         ("scaling_law_height_m".into(), half_width * summit),
     ]
+}
+
+/// The deposit's furthest bin towards +x joined to the body by occupied bins: from the
+/// bin at `centre_m`, outwards while the next bin's centre is one bin width on (a single
+/// layer counts, a lone grain beyond an empty bin does not). A tall column's toe is
+/// thinner than the two layers `runout_m` asks at coarse l; the two measures bracket it.
+fn contiguous_front(occupied_x_m: &[f64], centre_m: f64, bin_m: f64) -> f64 {
+    let mut x: Vec<f64> = occupied_x_m.iter().copied().filter(|x| *x >= centre_m - 0.5 * bin_m).collect();
+    x.sort_by(f64::total_cmp);
+    let Some(&first) = x.first() else { return centre_m };
+    let mut front = first;
+    for &next in &x[1..] {
+        if next - front > 1.5 * bin_m {
+            break;
+        }
+        front = next;
+    }
+    front
 }
 
 /// Fills each record's `*_error` figures against the reference; returns a note on the
@@ -251,11 +273,15 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
     }
     if reference == Reference::ScalingLaw {
         notes.push(
-            "Reference: the 2D scaling laws of Lube et al. (2005): runout L (1 + 1.2 a) for a ≲ 2.3, L (1 + 1.9 a^(2/3)) above; summit H∞ = a L for a ≲ 1.15, a^(2/5) L above."
+            "Reference: the 2D scaling laws of Lube et al. (2005): runout L (1 + 1.2 a) for a ≲ 2.3, L (1 + 1.9 a^(2/3)) above; summit H∞ = a L for a ≲ 1.15, a^(2/5) L above. `runout_m`: the furthest surface-probe bin at least two layers thick; `runout_contiguous_m`: the furthest bin joined to the body by occupied bins, a single layer counting."
                 .into(),
         );
         for r in records.iter_mut() {
-            for (figure, law) in [("runout_m", "scaling_law_runout_m"), ("final_height_m", "scaling_law_height_m")] {
+            for (figure, law) in [
+                ("runout_m", "scaling_law_runout_m"),
+                ("runout_contiguous_m", "scaling_law_runout_m"),
+                ("final_height_m", "scaling_law_height_m"),
+            ] {
                 if let (Some(v), Some(reference_value)) = (r.figure(figure), r.figure(law)) {
                     let name = format!("{}_error", figure.trim_end_matches("_m"));
                     r.figures.push((name, (v - reference_value) / reference_value));
@@ -305,6 +331,17 @@ pub fn errors_against_reference(reference: Reference, records: &mut [RunRecord])
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Bins of 5 mm from the axis out: the body, a single-layer toe, an empty bin, then a
+    /// lone grain. The contiguous front stops at the toe; bins on the other side of the
+    /// axis and a centre off the bins' grid do not move it.
+    #[test]
+    fn the_contiguous_front_stops_at_the_first_empty_bin() {
+        let occupied = [-0.0125, -0.0075, -0.0025, 0.0025, 0.0075, 0.0125, 0.0175, 0.0275];
+        assert!((contiguous_front(&occupied, 0.0, 0.005) - 0.0175).abs() < 1e-12);
+        assert!((contiguous_front(&occupied, 0.001, 0.005) - 0.0175).abs() < 1e-12);
+        assert_eq!(contiguous_front(&[], 0.0, 0.005), 0.0);
+    }
 
     /// A hydrostatic profile with a row-by-row zigzag of ±10 % of the bed pressure: the
     /// per-row fit sees the zigzag, the fit through the means of adjacent rows does not.

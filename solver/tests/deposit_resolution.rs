@@ -4,8 +4,7 @@
 //! the aspect ratio"; `studies/column_aspect_resolution.toml`).
 
 mod common;
-use common::{column, load, read_csv, run_scene};
-use grainflow_solver::output::manifest::RunStatus;
+use common::{column, read_csv, run_case};
 
 /// The paper's Dirichlet p = 0 on the kernel sum's surface particles, with the full stress
 /// (the paper's η_t = 500 Pa·s).
@@ -29,9 +28,7 @@ fn summit_m(scheme: &[&str], spacing_m: f64, label: &str) -> f64 {
         spacing.as_str(),
     ];
     overrides.extend_from_slice(scheme);
-    let scene = load("column_collapse.toml", &overrides);
-    let (m, dir) = run_scene(&scene, label, 1);
-    assert_eq!(m.status, RunStatus::Succeeded, "{label}: {}", m.message);
+    let dir = run_case("column_collapse.toml", &overrides, label, 1);
     let (h, rows) = read_csv(&dir.join("probes/surface.csv"));
     let (ct, cs) = (column(&h, "time_s"), column(&h, "surface_y_m"));
     let last = rows.iter().map(|r| r[ct]).fold(f64::NEG_INFINITY, f64::max);

@@ -3,8 +3,7 @@
 //! (docs/accuracy.md, "The deposit against the time step"; `studies/column_time_step.toml`).
 
 mod common;
-use common::{column, load, read_csv, run_scene};
-use grainflow_solver::output::manifest::RunStatus;
+use common::{column, read_csv, run_case};
 
 /// The column's right-hand face particles start at x = 0.03875 m (l = 2.5 mm). The collapse
 /// has started once the front probe's furthest particle passes 0.045 m, 2.5 l further out.
@@ -35,9 +34,7 @@ fn collapse(scheme: &[&str], courant: f64, label: &str) -> (f64, f64) {
     let courant = format!("numerics.courant={courant}");
     let mut overrides = vec!["output.snapshot_interval_s=0", "time.end_s=0.25", courant.as_str()];
     overrides.extend_from_slice(scheme);
-    let scene = load("column_collapse.toml", &overrides);
-    let (m, dir) = run_scene(&scene, label, 1);
-    assert_eq!(m.status, RunStatus::Succeeded, "{label}: {}", m.message);
+    let dir = run_case("column_collapse.toml", &overrides, label, 1);
     let (h, rows) = read_csv(&dir.join("probes/front.csv"));
     let (ct, cx) = (column(&h, "time_s"), column(&h, "front_x_m"));
     let started = rows.iter().find(|r| r[cx] >= STARTED_M).map_or(f64::INFINITY, |r| r[ct]);

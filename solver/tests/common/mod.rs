@@ -2,7 +2,7 @@
 //! into a fresh directory, read its CSV probes.
 #![allow(dead_code)]
 
-use grainflow_solver::output::manifest::Manifest;
+use grainflow_solver::output::manifest::{Manifest, RunStatus};
 use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
 use grainflow_solver::scene::{Scene, load_scene_file};
 use std::path::{Path, PathBuf};
@@ -46,6 +46,14 @@ pub fn run_scene(scene: &Scene, label: &str, threads: usize) -> (Manifest, PathB
     let options = RunOptions { threads: Some(threads), ..Default::default() };
     let manifest = run(scene, &dir, &options, &CancelFlag::default(), &mut Silent).unwrap();
     (manifest, dir)
+}
+
+/// Loads the case `name` with `overrides`, runs it on `threads` threads and asserts it
+/// succeeded; returns its output directory.
+pub fn run_case(name: &str, overrides: &[&str], label: &str, threads: usize) -> PathBuf {
+    let (m, dir) = run_scene(&load(name, overrides), label, threads);
+    assert_eq!(m.status, RunStatus::Succeeded, "{label}: {}", m.message);
+    dir
 }
 
 /// Reads a CSV file into its header and rows of numbers.

@@ -42,26 +42,19 @@ fn summit_m(scheme: &[&str], spacing_m: f64, label: &str) -> f64 {
 /// 8.8 / 5.4 mm. Bounds: the ghosts above the Dirichlet condition at both spacings, and the
 /// gap shrinking by at least a fifth from one spacing to the next (measured 39 %; a
 /// single run's summit carries about ±4 % of round-off spread, 0.8 mm here).
+/// Runs `scheme` at l = 2.5 and 1.77 mm side by side, one thread each: the two summits, m.
+fn at_two_spacings(scheme: &[&str], label: &str) -> (f64, f64) {
+    std::thread::scope(|s| {
+        let coarse = s.spawn(|| summit_m(scheme, 0.0025, &format!("{label}_coarse")));
+        let fine = s.spawn(|| summit_m(scheme, 0.0017677670, &format!("{label}_fine")));
+        (coarse.join().unwrap(), fine.join().unwrap())
+    })
+}
+
 #[test]
 fn the_two_surface_treatments_close_on_the_tall_columns_summit_as_l_falls() {
-    let (coarse, fine) = (0.0025, 0.0017677670);
-    let [d_coarse, d_fine, g_coarse, g_fine] = std::thread::scope(|s| {
-        let runs = [
-            (&DIRICHLET_FULL_STRESS[..], coarse, "dirichlet_coarse"),
-            (&DIRICHLET_FULL_STRESS[..], fine, "dirichlet_fine"),
-            (&GHOSTS_FULL_STRESS[..], coarse, "ghosts_coarse"),
-            (&GHOSTS_FULL_STRESS[..], fine, "ghosts_fine"),
-        ];
-        // Two at a time, one thread each.
-        let mut out = [0.0; 4];
-        for pair in [0, 2] {
-            let a = s.spawn(move || summit_m(runs[pair].0, runs[pair].1, runs[pair].2));
-            let b = s.spawn(move || summit_m(runs[pair + 1].0, runs[pair + 1].1, runs[pair + 1].2));
-            out[pair] = a.join().unwrap();
-            out[pair + 1] = b.join().unwrap();
-        }
-        out
-    });
+    let (d_coarse, d_fine) = at_two_spacings(&DIRICHLET_FULL_STRESS, "dirichlet");
+    let (g_coarse, g_fine) = at_two_spacings(&GHOSTS_FULL_STRESS, "ghosts");
     println!(
         "summit at l = 2.5 / 1.77 mm: Dirichlet {d_coarse:.4} / {d_fine:.4} m, ghosts {g_coarse:.4} / {g_fine:.4} m"
     );

@@ -93,10 +93,12 @@ fn assert_steady_incline(label: &str, theta_deg: f64, extra: &[&str]) {
 /// on the incline at 24.5° and H/l = 15, profile over 5–6 s. Reference: the analytic
 /// profile of docs/method.md §8. The issue asks a velocity L2 error and a pressure-slope
 /// error of at most 1 % at H/l = 25, which takes 9 minutes here (measured 0.53 % and
-/// 0.71 %, docs/accuracy.md); at H/l = 15, a fifth of the cost, the bounds are 3 % on the
-/// velocity (an error that falls as l does reaches 1 % at H/l = 25 from 1.7 % at 15; the
-/// margin is the profile's sampling noise) and 1 % on the pressure slope. Measured 2.2 %
-/// and 0.12 %; the case's scheme has 5.3 % and 0.3 % there.
+/// 0.71 % with these six samples; 0.54 % and 0.39 % with 51, docs/accuracy.md); at
+/// H/l = 15, a fifth of the cost, the bounds are 3 % on the velocity (an error that falls
+/// as l does reaches 1 % at H/l = 25 from 1.7 % at 15; the margin is the profile's
+/// sampling noise) and 1 % on the pressure slope, whose floor at c0 = 10 m/s is the
+/// equation of state's 0.34 % (the next test). Measured 2.2 % and 0.12 %; the case's
+/// scheme has 5.3 % and 0.3 % there.
 #[test]
 fn free_surface_scheme_holds_the_incline_on_its_steady_profile() {
     let times = "probes.1.times_s=[5.0, 5.2, 5.4, 5.6, 5.8, 6.0]";
@@ -107,6 +109,57 @@ fn free_surface_scheme_holds_the_incline_on_its_steady_profile() {
     assert!(e.velocity_l2 < 0.03, "velocity L2 error {:.4} against the analytic profile", e.velocity_l2);
     assert!(e.pressure_slope < 0.01, "pressure slope off ρ g cos θ by {:.2} %", 100.0 * e.pressure_slope);
     assert!(e.mu_bulk < 0.01, "μ in the bulk off tan θ by {:.2} %", 100.0 * e.mu_bulk);
+}
+
+/// The free-surface scheme's pressure-slope error at a fixed c0 is the weakly compressible
+/// layer's own, a floor no spacing removes (docs/accuracy.md, "The pressure slope is the
+/// equation of state's"). Reference: hydrostatics, dp/dy = −ρ g cos θ. The filled form's
+/// repulsive part 2 p_i (D/n0) Σ r w/r² reads the compression gradient g cos θ / c0² as
+/// crowding from below and carries a fraction K ε of the weight, ε = p / (ρ c0²), so the
+/// layer holds dp/dy = −ρ g cos θ (1 − K ε), and a line fitted over the bins of y ≤ 0.9 H
+/// is off by K g cos θ (H − ȳ) / c0², ȳ the bins' mean height. K = 2 (D/n0) Σ_m m² l²
+/// |f′(m l)|, f(h) = Σ_k h w / r² the sum over a row h away, is computed here on the
+/// square lattice of the cubic weight at re = 4 l (2.41). At H/l = 10, where the floor is
+/// far above the discretisation's own slope error (0.05 % at c0 = 10 m/s, under its
+/// 0.34 % floor), at c0 = 5 and 2.5 m/s: predicted 1.37 % and 5.49 %, measured 1.36 % and
+/// 5.83 %. Tolerance 15 %: the prediction is first order in ε, which reaches 5 % at
+/// 2.5 m/s. The two together check the 1/c0² law.
+#[test]
+fn free_surface_schemes_pressure_slope_floor_is_the_equation_of_states() {
+    let (l, re) = (H / 10.0, 4.0);
+    let w = |r: f64| grainflow_solver::kernel::weight(r, re);
+    let reach = 4i32;
+    let lattice = (-reach..=reach).flat_map(|i| (-reach..=reach).map(move |j| (i as f64, j as f64)));
+    let n0: f64 = lattice.filter(|&(x, y)| x != 0.0 || y != 0.0).map(|(x, y)| w(x.hypot(y))).sum();
+    let row_sum = |h: f64| (-reach..=reach).map(|k| k as f64).map(|k| h * w(k.hypot(h)) / (k * k + h * h)).sum::<f64>();
+    let derivative = |h: f64| (row_sum(h + 1e-6) - row_sum(h - 1e-6)) / 2e-6;
+    let k_factor = 2.0 * (2.0 / n0) * (1..=reach).map(|m| (m * m) as f64 * derivative(m as f64).abs()).sum::<f64>();
+    assert!((k_factor - 2.41).abs() < 0.01, "K = {k_factor}");
+    let theta = 24.5f64.to_radians();
+    let bins: Vec<f64> = (0..10).map(|k| (k as f64 + 0.5) * l).filter(|y| *y <= 0.9 * H).collect();
+    let mean_height = bins.iter().sum::<f64>() / bins.len() as f64;
+    // Every 0.02 s: the rows' pressure rings by ±3 % with a period near 0.1 s, which
+    // samples 0.1 s apart alias (they read 0.75 % at c0 = 5 m/s).
+    let times: Vec<String> = (0..=50).map(|k| format!("{:.2}", 5.0 + 0.02 * k as f64)).collect();
+    let times = format!("probes.1.times_s=[{}]", times.join(", "));
+    let spacing = format!("numerics.particle_spacing_m={l}");
+    for c0 in [5.0, 2.5] {
+        let predicted = k_factor * G * theta.cos() * (H - mean_height) / (c0 * c0);
+        let sound = format!("numerics.sound_speed_m_s={c0}");
+        let mut extra = FREE_SURFACE_SCHEME.to_vec();
+        extra.extend([spacing.as_str(), sound.as_str()]);
+        let e = incline_profile_errors(&format!("incline-floor-c0-{c0}"), 24.5, 6.0, &times, &extra);
+        println!(
+            "c0 = {c0} m/s: pressure-slope error {:.4} against the predicted floor {predicted:.4}",
+            e.pressure_slope
+        );
+        assert!(
+            (e.pressure_slope / predicted - 1.0).abs() < 0.15,
+            "c0 = {c0} m/s: pressure-slope error {:.3} % against the predicted {:.3} %",
+            100.0 * e.pressure_slope,
+            100.0 * predicted
+        );
+    }
 }
 
 /// The free-surface scheme holds the 28° incline steady, where the paper's scheme runs

@@ -126,8 +126,9 @@ fn free_surface_scheme_holds_the_incline_on_its_steady_profile() {
 /// 2.5 m/s. The two together check the 1/c0² law.
 #[test]
 fn free_surface_schemes_pressure_slope_floor_is_the_equation_of_states() {
-    let (l, re) = (H / 10.0, 4.0);
-    let w = |r: f64| grainflow_solver::kernel::weight(r, re);
+    let l = H / 10.0;
+    // The lattice sums in spacings: the weight at r spacings for re = 4 spacings.
+    let w = |r_spacings: f64| grainflow_solver::kernel::weight(r_spacings, 4.0);
     let reach = 4i32;
     let lattice = (-reach..=reach).flat_map(|i| (-reach..=reach).map(move |j| (i as f64, j as f64)));
     let n0: f64 = lattice.filter(|&(x, y)| x != 0.0 || y != 0.0).map(|(x, y)| w(x.hypot(y))).sum();

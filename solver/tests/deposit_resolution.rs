@@ -35,13 +35,6 @@ fn summit_m(scheme: &[&str], spacing_m: f64, label: &str) -> f64 {
     rows.iter().filter(|r| r[ct] == last).map(|r| r[cs]).fold(0.0, f64::max)
 }
 
-/// Reference: the full-stress model's own limit l → 0, which the two treatments bracket
-/// (the Dirichlet condition's summit rises with every refinement, the ghosts' falls; at
-/// l = 1.25 mm 0.0186 and 0.0219 m, Lube et al. 2005's law 0.0218 m). Measured at
-/// l = 2.5 / 1.77 mm: Dirichlet 0.0158 / 0.0175 m, ghosts 0.0246 / 0.0229 m, a gap of
-/// 8.8 / 5.4 mm. Bounds: the ghosts above the Dirichlet condition at both spacings, and the
-/// gap shrinking by at least a fifth from one spacing to the next (measured 39 %; a
-/// single run's summit carries about ±4 % of round-off spread, 0.8 mm here).
 /// Runs `scheme` at l = 2.5 and 1.77 mm side by side, one thread each: the two summits, m.
 fn at_two_spacings(scheme: &[&str], label: &str) -> (f64, f64) {
     std::thread::scope(|s| {
@@ -51,6 +44,13 @@ fn at_two_spacings(scheme: &[&str], label: &str) -> (f64, f64) {
     })
 }
 
+/// Reference: the full-stress model's own limit l → 0, which the two treatments bracket
+/// (the Dirichlet condition's summit rises with every refinement, the ghosts' falls; at
+/// l = 1.25 mm 0.0186 and 0.0219 m, Lube et al. 2005's law 0.0218 m). Measured at
+/// l = 2.5 / 1.77 mm: Dirichlet 0.0158 / 0.0175 m, ghosts 0.0246 / 0.0229 m, a gap of
+/// 8.8 / 5.4 mm. Bounds: the ghosts above the Dirichlet condition at both spacings, and the
+/// gap shrinking by at least a fifth from one spacing to the next (measured 39 %; a
+/// single run's summit carries about ±4 % of round-off spread, 0.8 mm here).
 #[test]
 fn the_two_surface_treatments_close_on_the_tall_columns_summit_as_l_falls() {
     let (d_coarse, d_fine) = at_two_spacings(&DIRICHLET_FULL_STRESS, "dirichlet");

@@ -163,6 +163,51 @@ fn free_surface_schemes_pressure_slope_floor_is_the_equation_of_states() {
     }
 }
 
+/// The compression correction (`numerics.compression_correction = "self_weight"`,
+/// docs/method.md §3.10) takes the equation of state's floor out of the free-surface
+/// scheme's pressure slope and the viscous sum's matching shortfall out of its shear
+/// stress (docs/accuracy.md, "The compression correction"). Reference: hydrostatics,
+/// dp/dy = −ρ g cos θ, and the analytic profile of docs/method.md §8.
+///
+/// - At H/l = 10, c0 = 5 and 2.5 m/s, the uncorrected floor is 1.37 % and 5.49 % (the
+///   previous test; measured 1.36 % and 5.83 %). The correction is first order in
+///   ε = p / (ρ c0²); what it leaves is second order, (K ε)² ≈ 1 % at the bed at 2.5 m/s.
+///   Bound: a tenth of the uncorrected floor. Measured 0.03 % and 0.48 %.
+/// - At H/l = 25, c0 = 5 m/s, criterion 1's bounds: velocity L2 ≤ 1 %, pressure slope
+///   ≤ 1 %. Uncorrected the layer is 2 % slow there (L2 2.2 %, slope 1.54 %: the two O(ε)
+///   errors no longer cancel at this c0). Measured 0.55 % and 0.25 %.
+#[test]
+fn compression_correction_takes_the_floor_out_of_the_pressure_slope() {
+    const CORRECTED: &str = "numerics.compression_correction=\"self_weight\"";
+    let times: Vec<String> = (0..=50).map(|k| format!("{:.2}", 5.0 + 0.02 * k as f64)).collect();
+    let times = format!("probes.1.times_s=[{}]", times.join(", "));
+    // The spacings as the studies write them: H / 10 and H / 25 of H = 0.029 m.
+    let run = |rows: u32, spacing_m: &str, c0: f64| {
+        let spacing = format!("numerics.particle_spacing_m={spacing_m}");
+        let sound = format!("numerics.sound_speed_m_s={c0}");
+        let mut extra = FREE_SURFACE_SCHEME.to_vec();
+        extra.extend([spacing.as_str(), sound.as_str(), CORRECTED]);
+        let e = incline_profile_errors(&format!("incline-corrected-{rows}-c0-{c0}"), 24.5, 6.0, &times, &extra);
+        println!(
+            "H/l = {rows}, c0 = {c0} m/s, corrected: pressure-slope error {:.4}, velocity L2 {:.4}",
+            e.pressure_slope, e.velocity_l2
+        );
+        e
+    };
+    for (c0, uncorrected_floor) in [(5.0, 0.0137), (2.5, 0.0549)] {
+        let e = run(10, "0.0029", c0);
+        assert!(
+            e.pressure_slope < 0.1 * uncorrected_floor,
+            "c0 = {c0} m/s: pressure-slope error {:.3} % with the correction, uncorrected floor {:.2} %",
+            100.0 * e.pressure_slope,
+            100.0 * uncorrected_floor
+        );
+    }
+    let e = run(25, "0.00116", 5.0);
+    assert!(e.velocity_l2 < 0.01, "H/l = 25, c0 = 5 m/s: velocity L2 error {:.4} with the correction", e.velocity_l2);
+    assert!(e.pressure_slope < 0.01, "H/l = 25, c0 = 5 m/s: pressure-slope error {:.3} %", 100.0 * e.pressure_slope);
+}
+
 /// The free-surface scheme holds the 28° incline steady, where the paper's scheme runs
 /// away (1.78 m/s at 4.5 s against the analytic 1.41 m/s at this H/l = 10; particle
 /// shifting runs away at H/l = 15 by 8 s; docs/accuracy.md, "The steep incline"). The

@@ -290,6 +290,30 @@ fn surface_fill_errors_name_their_key() {
 }
 
 #[test]
+fn compression_correction_errors_name_their_key() {
+    let key = "numerics.compression_correction";
+    assert_names(&errors_with(&["numerics.compression_correction=\"hydrostatic\""]), key, "");
+    assert_names(&errors_with(&["numerics.compression_correction=\"self_weight\""]), key, "symmetric_filled");
+    let filled = ["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric_filled\""];
+    let with = |extra: &str| {
+        let mut o = filled.to_vec();
+        o.extend(["numerics.compression_correction=\"self_weight\"", extra]);
+        o
+    };
+    assert_names(&errors_with(&with("numerics.viscous_operator=\"full_stress\"")), key, "Laplacian");
+    assert_names(&errors_with(&with("numerics.viscous_solver=\"explicit_corrector\"")), key, "explicit_corrector");
+    for form in ["symmetric_filled", "symmetric_ghost"] {
+        let overrides = [
+            "numerics.surface_fill=true".to_string(),
+            format!("numerics.pressure_gradient=\"{form}\""),
+            "numerics.compression_correction=\"self_weight\"".to_string(),
+        ];
+        load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+            .unwrap_or_else(|e| panic!("self_weight with {form} is valid: {e}"));
+    }
+}
+
+#[test]
 fn viscous_support_ratio_errors_name_their_key() {
     let key = "numerics.viscous_support_ratio";
     assert_names(&errors_with(&["numerics.viscous_support_ratio=5"]), key, "exceeds numerics.support_ratio");

@@ -16,8 +16,11 @@ impl Simulation {
         // The consistent form remembers each particle's last gradient.
         let surface = self.plan.runs(super::Stage::SurfacePoints).then_some(&self.surface_points[..]);
         let g = self.gravity.unwrap_or([0.0; 2]);
-        let fill_view =
-            pressure_gradient::Fill { columns: &self.fill_columns, weight_pa_m: [-density * g[0], -density * g[1]] };
+        let fill_view = pressure_gradient::Fill {
+            columns: &self.fill_columns,
+            weight_pa_m: [-density * g[0], -density * g[1]],
+            compression_gain_per_pa: self.compression.map_or(0.0, |c| c.gradient_gain_per_pa),
+        };
         let fill = form.reads_fill().then_some(&fill_view);
         let memory = (form == PressureGradient::Consistent).then(|| {
             self.pressure_gradient_memory.resize(material, [0.0; 2]);

@@ -42,7 +42,8 @@ use crate::kernel::LatticeConstants;
 use crate::neighbours::{NeighbourList, Space};
 use crate::reduce;
 use crate::ringing::PressureRinging;
-use crate::scene::{NoiseControl, NumberDensityForm, RheologyKind, Scene};
+use crate::scene::{CompressionCorrection, NoiseControl, NumberDensityForm, RheologyKind, Scene};
+use crate::stages::compression::CompressionGains;
 use crate::stages::continuity_density::hydrostatic_number_density;
 use crate::stages::mu_i::FrictionCurve;
 use crate::stages::surface_fill;
@@ -138,6 +139,10 @@ pub struct Simulation {
     last_reorder_step: Option<u64>,
     /// Walls with a prescribed motion (None: every wall stays put).
     moving: Option<walls::MovingWalls>,
+    /// The operators' gains for the layer's own compression (`numerics.compression_correction`).
+    compression: Option<CompressionGains>,
+    /// u* before the viscous term, where the compression correction scales its increment.
+    velocity_before_viscous: Vec<[f64; 2]>,
 }
 
 /// p = ρ g (y_top + l/2 − y) under the top particle of each lattice column (columns
@@ -246,6 +251,10 @@ impl Simulation {
             crate::scene::PressureGradient::Consistent => vec![[0.0, density * g_normal]; state.material_count],
             _ => Vec::new(),
         };
+        let compression = (scene.numerics.compression_correction == CompressionCorrection::SelfWeight).then(|| {
+            let stiffness_pa = density * scene.numerics.sound_speed_m_s.powi(2);
+            CompressionGains::new(&lattice, &lattice_viscous, stiffness_pa)
+        });
         Self {
             scene: scene.clone(),
             state,
@@ -290,6 +299,8 @@ impl Simulation {
             particle_mass_kg_per_m: mass,
             last_reorder_step: None,
             moving,
+            compression,
+            velocity_before_viscous: Vec::new(),
         }
     }
 
@@ -307,6 +318,7 @@ impl Simulation {
         // Predictor: ũ = u + g Δt with the viscous term, r* = r + u* Δt.
         let (dt, limit) = self.time_step(dt_cap);
         let viscous = self.timed(Stage::Predictor, |s| s.predict_velocity(dt));
+        self.run(Stage::ViscousCompression, Self::correct_viscous_compression);
         self.run(Stage::ArtificialViscosity, |s| s.artificial_viscosity(dt));
         self.predict_positions(dt);
         self.run(Stage::ParticleCollision, |s| s.collide(dt));

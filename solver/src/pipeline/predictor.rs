@@ -53,6 +53,10 @@ impl Simulation {
             self.mirror_solid_velocity(true, true);
         }
         let viscous = self.viscous.as_mut().filter(|v| v.treatment != ViscousSolver::ExplicitCorrector)?;
+        if self.compression.is_some() {
+            self.velocity_before_viscous.clear();
+            self.velocity_before_viscous.extend_from_slice(&self.velocity_star);
+        }
         let ctx = viscous_stage_context!(self);
         Some(viscous.advance(
             &ctx,
@@ -64,6 +68,14 @@ impl Simulation {
             &self.solid_velocity,
             &mut self.velocity_star,
         ))
+    }
+
+    /// The viscous increment of u* scaled by 1 / (1 + C_v ε_i) (`numerics.compression_correction`).
+    pub(super) fn correct_viscous_compression(&mut self) {
+        if let Some(gains) = self.compression.filter(|_| self.velocity_before_viscous.len() == self.velocity_star.len())
+        {
+            gains.scale_viscous_increment(&self.velocity_before_viscous, &self.state.pressure, &mut self.velocity_star);
+        }
     }
 
     /// r* = r + u* Δt, and a second neighbour build if that motion outgrew the skin.

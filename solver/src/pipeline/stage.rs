@@ -2,8 +2,8 @@
 //! pipeline runs (decided once, when the `Simulation` is built) and the wall time of each.
 
 use crate::scene::{
-    GhostPressure, NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene, ViscousOperator,
-    ViscousSolver, WallMirror,
+    CompressionCorrection, GhostPressure, NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene,
+    ViscousOperator, ViscousSolver, WallMirror,
 };
 use crate::statistics::StageTime;
 
@@ -24,6 +24,9 @@ pub enum Stage {
     Rheology,
     /// ũ = u + g Δt and the viscous term (or gravity only).
     Predictor,
+    /// The viscous increment scaled for the layer's own compression
+    /// (`numerics.compression_correction`).
+    ViscousCompression,
     /// Artificial viscosity of approaching pairs on u* (`numerics.artificial_viscosity`).
     ArtificialViscosity,
     /// MPS particle collision on u*, r* (`physics.particle_collision`).
@@ -58,7 +61,7 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in step order.
-    pub const ALL: [Stage; 22] = [
+    pub const ALL: [Stage; 23] = [
         Stage::MoveWalls,
         Stage::ReorderByCell,
         Stage::NeighbourSearch,
@@ -66,6 +69,7 @@ impl Stage {
         Stage::StrainRate,
         Stage::Rheology,
         Stage::Predictor,
+        Stage::ViscousCompression,
         Stage::ArtificialViscosity,
         Stage::ParticleCollision,
         Stage::NumberDensity,
@@ -92,6 +96,9 @@ impl Stage {
             Stage::StrainRate | Stage::Rheology => scene.physics.rheology == RheologyKind::MuI,
             Stage::ParticleCollision => scene.physics.particle_collision,
             Stage::ArtificialViscosity => scene.numerics.artificial_viscosity > 0.0,
+            Stage::ViscousCompression => {
+                rheology && scene.numerics.compression_correction == CompressionCorrection::SelfWeight
+            }
             Stage::FreeSurface => scene.physics.free_surface,
             Stage::SurfacePoints => scene.numerics.surface_points,
             Stage::SurfaceFill => scene.numerics.surface_fill,
@@ -143,6 +150,7 @@ impl Stage {
                 ViscousSolver::ExplicitCorrector => "gravity_predictor",
             },
             Stage::ArtificialViscosity => "artificial_viscosity",
+            Stage::ViscousCompression => "viscous_compression_correction",
             Stage::ParticleCollision => "particle_collision",
             Stage::NumberDensity => match scene.numerics.number_density {
                 NumberDensityForm::Summation => "number_density",
@@ -159,6 +167,9 @@ impl Stage {
             },
             Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {
                 "pressure_gradient_and_viscous"
+            }
+            Stage::PressureGradient if scene.numerics.compression_correction == CompressionCorrection::SelfWeight => {
+                "pressure_gradient_compression_corrected"
             }
             Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",

@@ -10,8 +10,9 @@ mod validate;
 
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
 pub use numerics::{
-    ConfiningPressure, GhostPressure, KernelShape, NumberDensityForm, Numerics, ParticleShifting, PressureGradient,
-    StrainRateGradient, ViscosityMean, ViscousOperator, ViscousSolver, WallMirror, WallNoSlip,
+    CompressionCorrection, ConfiningPressure, GhostPressure, KernelShape, NumberDensityForm, Numerics,
+    ParticleShifting, PressureGradient, StrainRateGradient, ViscosityMean, ViscousOperator, ViscousSolver, WallMirror,
+    WallNoSlip,
 };
 pub use validate::{SceneError, SceneErrors};
 

@@ -118,6 +118,23 @@ pub struct Numerics {
     /// does not run, the paper's scheme).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub artificial_viscosity: f64,
+    /// First-order correction of the operators for a layer compressed by its own weight:
+    /// `none` (the paper's) or `self_weight`, the `symmetric_filled` / `symmetric_ghost`
+    /// gradient's linear part scaled by 1 − K ε and the Laplacian viscous increment by
+    /// 1 / (1 + C_v ε), ε = p / (ρ c0²) (`stages/compression.rs`, docs/method.md §3.10).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub compression_correction: CompressionCorrection,
+}
+
+/// The operators' correction for the compression of the layer by its own weight.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CompressionCorrection {
+    /// The operators as calibrated on the uniform lattice (the paper's).
+    #[default]
+    None,
+    /// The lattice graded by hydrostatic compression: K and C_v from the scene's kernel.
+    SelfWeight,
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]

@@ -273,6 +273,27 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         };
         c.fail("numerics.pressure_gradient", format!("{reads}; it needs numerics.surface_fill = true"));
     }
+    if n.compression_correction == crate::scene::CompressionCorrection::SelfWeight {
+        let field = "numerics.compression_correction";
+        if !n.pressure_gradient.reads_fill() {
+            c.fail(
+                field,
+                "self_weight corrects the repulsive part of numerics.pressure_gradient = \"symmetric_filled\" \
+                 or \"symmetric_ghost\"; the other forms read the compression differently",
+            );
+        }
+        if scene.physics.rheology != RheologyKind::None {
+            if n.viscous_operator != crate::scene::ViscousOperator::Laplacian {
+                c.fail(field, "self_weight's viscous gain C_v is the Laplacian operator's; full_stress has its own");
+            } else if n.viscous_solver == crate::scene::ViscousSolver::ExplicitCorrector {
+                c.fail(
+                    field,
+                    "self_weight scales the predictor's viscous increment; explicit_corrector sums it in the \
+                     corrector's pass (use \"implicit\", \"substep\" or \"explicit\")",
+                );
+            }
+        }
+    }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

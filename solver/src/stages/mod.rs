@@ -3,6 +3,7 @@
 
 pub mod artificial_viscosity;
 pub mod collision;
+pub mod compression;
 pub mod continuity_density;
 pub mod inflow;
 pub mod moment;

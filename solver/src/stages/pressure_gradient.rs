@@ -26,6 +26,9 @@ pub struct Fill<'a> {
     /// −ρ g (Pa/m): the hydrostatic pressure's growth per metre of depth is its
     /// component along the outward normal (`symmetric_ghost`'s ghost pressures).
     pub weight_pa_m: [f64; 2],
+    /// K / (ρ c0²), 1/Pa: the linear part is scaled by 1 − this × p_i
+    /// (`numerics.compression_correction`; 0 without it).
+    pub compression_gain_per_pa: f64,
 }
 
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
@@ -61,7 +64,8 @@ pub fn correct_velocity(
             if let Some(fill) = fill {
                 sums.add_fill(ctx, fill, position, i, form);
             }
-            let g = sums.gradient(form, pressure[i], gradient_coefficient);
+            let gain = fill.map_or(0.0, |f| f.compression_gain_per_pa);
+            let g = sums.gradient(form, pressure[i], gradient_coefficient, gain);
             if let Some(m) = memory.as_deref_mut() {
                 m[k] = sums.consistent_gradient(pressure[i], gradient_coefficient);
             }
@@ -191,7 +195,7 @@ impl GradientSums {
 
     /// The gradient sum of the given form (without the coefficient D/n0 of Eq. 8).
     #[inline(always)]
-    fn gradient(&self, form: PressureGradient, own_pressure: f64, gradient_coefficient: f64) -> [f64; 2] {
+    fn gradient(&self, form: PressureGradient, own_pressure: f64, gradient_coefficient: f64, gain: f64) -> [f64; 2] {
         let (w, d, min) = (self.weighted, self.direction, self.min_pressure);
         match form {
             PressureGradient::MinPressure => [w[0] - min * d[0], w[1] - min * d[1]],
@@ -200,7 +204,11 @@ impl GradientSums {
                 let p = own_pressure;
                 let linear = [w[0] - p * d[0], w[1] - p * d[1]];
                 match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
-                    Some(g) => [g[0] + 2.0 * p * d[0], g[1] + 2.0 * p * d[1]],
+                    Some(g) => {
+                        // The compression correction: 1 − K ε_i (1 without it).
+                        let s = 1.0 - gain * p;
+                        [s * g[0] + 2.0 * p * d[0], s * g[1] + 2.0 * p * d[1]]
+                    }
                     None => [w[0] + p * d[0], w[1] + p * d[1]],
                 }
             }
@@ -311,7 +319,8 @@ fn fused<const UNIFORM: bool>(
             if let Some(fill) = fill {
                 sums.add_fill(ctx, fill, position, i, form);
             }
-            let g = sums.gradient(form, pressure[i], gradient_coefficient);
+            let gain = fill.map_or(0.0, |f| f.compression_gain_per_pa);
+            let g = sums.gradient(form, pressure[i], gradient_coefficient, gain);
             if let Some(m) = memory.as_deref_mut() {
                 m[k] = sums.consistent_gradient(pressure[i], gradient_coefficient);
             }

@@ -295,7 +295,7 @@ fn compression_correction_errors_name_their_key() {
     assert_names(&errors_with(&["numerics.compression_correction=\"hydrostatic\""]), key, "");
     assert_names(&errors_with(&["numerics.compression_correction=\"self_weight\""]), key, "symmetric_filled");
     let filled = ["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric_filled\""];
-    let with = |extra: &str| {
+    let with = |extra: &'static str| {
         let mut o = filled.to_vec();
         o.extend(["numerics.compression_correction=\"self_weight\"", extra]);
         o

@@ -198,6 +198,37 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
     });
 }
 
+/// The ghost pressures with the compression correction (`numerics.compression_correction
+/// = "self_weight"`, docs/method.md §3.10) on the same layer at rest, against the same
+/// reference (hydrostatics below the lattice's surface) and the issue's bounds at both
+/// spacings: every particle under the top layer within 2 % of ρ g (H − y), the top layer
+/// within 2 % of its own half-layer weight (a hundredth of a layer's), the bed within
+/// 1 %, the top particle within 0.25 l. The correction takes the gradient's O(ε) share of
+/// the weight out, which left the second layer at H/l = 20 a hair over 2 % (the test
+/// above). Measured: H/l = 10: 1.08 %, top layer −0.0001 ρ g l, bed 0.47 %, rise −0.015 l;
+/// H/l = 20: 1.986 %, −0.004 ρ g l, 0.17 %, −0.026 l (docs/accuracy.md, "The compression
+/// correction"). The margin at H/l = 20 is small; the run is deterministic.
+#[test]
+fn ghost_pressures_with_the_compression_correction_meet_the_bounds_at_rest() {
+    let mut scheme = FREE_SURFACE_SCHEME.to_vec();
+    scheme[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
+    scheme.push("numerics.compression_correction=\"self_weight\"");
+    let scheme = &scheme;
+    std::thread::scope(|s| {
+        for l in [0.0029, 0.00145] {
+            s.spawn(move || {
+                let e = filled_layer_errors(l, scheme);
+                println!("ghosts with the compression correction, l = {l}: {e:?}");
+                let LayerErrors { below, top_excess, bed, rise, .. } = e;
+                assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.3} %", below * 100.0);
+                assert!(top_excess.abs() < 0.01, "l = {l}: top layer off by {top_excess:.4} of a layer's weight");
+                assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
+                assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+            });
+        }
+    });
+}
+
 /// Wendland's C2 weight (`numerics.kernel = "wendland_c2"`, docs/method.md §2) through the
 /// whole free-surface machinery (fill columns, ghosts, filled gradient, wall mirror) on
 /// the same layer at rest, against the same references. It meets the issue's bounds no

@@ -178,7 +178,7 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
             s.spawn(move || {
                 let e = filled_layer_errors(l, &scheme);
                 println!("ghosts, l = {l}: {e:?}");
-                let LayerErrors { below, top_excess, below_overburden, top_excess_overburden, bed, rise } = e;
+                let LayerErrors { below_overburden, top_excess_overburden, .. } = e;
                 // Against the weight of the material above (y₀ the start height) every
                 // particle under the top layer meets the 2 % at both spacings; the
                 // top layer then carries the settlement's weight as well (not asserted).
@@ -188,11 +188,7 @@ fn ghost_pressures_keep_the_top_layer_of_a_layer_at_rest_hydrostatic() {
                     below_overburden * 100.0
                 );
                 println!("ghosts, l = {l}: top layer against its overburden {top_excess_overburden:+.4} ρgl");
-                assert!(below < bound, "l = {l}: worst pressure error under the top layer {:.3} %", below * 100.0);
-                // 2 % of the top layer's own hydrostatic pressure, half a layer's weight.
-                assert!(top_excess.abs() < 0.01, "l = {l}: top layer off by {top_excess:.4} of a layer's weight");
-                assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
-                assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+                assert_at_rest_within(l, &e, bound);
             });
         }
     });
@@ -219,14 +215,21 @@ fn ghost_pressures_with_the_compression_correction_meet_the_bounds_at_rest() {
             s.spawn(move || {
                 let e = filled_layer_errors(l, scheme);
                 println!("ghosts with the compression correction, l = {l}: {e:?}");
-                let LayerErrors { below, top_excess, bed, rise, .. } = e;
-                assert!(below < 0.02, "l = {l}: worst pressure error under the top layer {:.3} %", below * 100.0);
-                assert!(top_excess.abs() < 0.01, "l = {l}: top layer off by {top_excess:.4} of a layer's weight");
-                assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
-                assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
+                assert_at_rest_within(l, &e, 0.02);
             });
         }
     });
+}
+
+/// The bounds on a layer at rest, with `below_bound` under the top layer: the top
+/// layer within 2 % of its own hydrostatic pressure (half a layer's weight, so a
+/// hundredth of ρ g l), the bed within 1 %, the top particle within 0.25 l.
+fn assert_at_rest_within(l: f64, e: &LayerErrors, below_bound: f64) {
+    let LayerErrors { below, top_excess, bed, rise, .. } = *e;
+    assert!(below < below_bound, "l = {l}: worst pressure error under the top layer {:.3} %", below * 100.0);
+    assert!(top_excess.abs() < 0.01, "l = {l}: top layer off by {top_excess:.4} of a layer's weight");
+    assert!(bed < 0.01, "l = {l}: worst bed pressure error {:.2} %", bed * 100.0);
+    assert!(rise.abs() < 0.25, "l = {l}: top particle moved {rise:.3} l");
 }
 
 /// Wendland's C2 weight (`numerics.kernel = "wendland_c2"`, docs/method.md §2) through the

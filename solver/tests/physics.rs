@@ -208,6 +208,34 @@ fn compression_correction_takes_the_floor_out_of_the_pressure_slope() {
     assert!(e.pressure_slope < 0.01, "H/l = 25, c0 = 5 m/s: pressure-slope error {:.3} %", 100.0 * e.pressure_slope);
 }
 
+/// The tangential surface repulsion (`numerics.surface_repulsion = "tangential"`,
+/// docs/method.md §3.11) takes the sheared surface row's sink out of the ghost pressures:
+/// with the compression correction their velocity error converges to criterion 1's
+/// bound. Reference: the analytic profile of docs/method.md §8 and hydrostatics. Bound:
+/// criterion 1's, velocity L2 ≤ 1 % and pressure slope ≤ 1 % at H/l = 25, at c0 = 5 m/s
+/// (at the incline's 10 m/s it reaches 1.34 %: docs/accuracy.md, "The surface row's
+/// repulsion"). Without it the ghosts stall at 1.65 % here. Measured 0.87 % and 0.20 %.
+#[test]
+fn tangential_surface_repulsion_converges_the_ghosts_on_the_incline() {
+    let times: Vec<String> = (0..=50).map(|k| format!("{:.2}", 5.0 + 0.02 * k as f64)).collect();
+    let times = format!("probes.1.times_s=[{}]", times.join(", "));
+    let mut extra = FREE_SURFACE_SCHEME.to_vec();
+    extra[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
+    extra.extend([
+        "numerics.compression_correction=\"self_weight\"",
+        "numerics.surface_repulsion=\"tangential\"",
+        "numerics.particle_spacing_m=0.00116",
+        "numerics.sound_speed_m_s=5",
+    ]);
+    let e = incline_profile_errors("incline-ghost-tangential-25-c0-5", 24.5, 6.0, &times, &extra);
+    println!(
+        "H/l = 25, c0 = 5 m/s, tangential: velocity L2 {:.4}, pressure slope {:.4}",
+        e.velocity_l2, e.pressure_slope
+    );
+    assert!(e.velocity_l2 < 0.01, "velocity L2 error {:.3} % at H/l = 25", 100.0 * e.velocity_l2);
+    assert!(e.pressure_slope < 0.01, "pressure-slope error {:.3} % at H/l = 25", 100.0 * e.pressure_slope);
+}
+
 /// The free-surface scheme holds the 28° incline steady, where the paper's scheme runs
 /// away (1.78 m/s at 4.5 s against the analytic 1.41 m/s at this H/l = 10; particle
 /// shifting runs away at H/l = 15 by 8 s; docs/accuracy.md, "The steep incline"). The

@@ -314,6 +314,23 @@ fn compression_correction_errors_name_their_key() {
 }
 
 #[test]
+fn surface_repulsion_errors_name_their_key() {
+    let key = "numerics.surface_repulsion";
+    assert_names(&errors_with(&["numerics.surface_repulsion=\"normal\""]), key, "");
+    let filled = ["numerics.surface_fill=true", "numerics.pressure_gradient=\"symmetric_filled\""];
+    let mut with_filled = filled.to_vec();
+    with_filled.push("numerics.surface_repulsion=\"tangential\"");
+    assert_names(&errors_with(&with_filled), key, "symmetric_ghost");
+    let overrides = [
+        "numerics.surface_fill=true".to_string(),
+        "numerics.pressure_gradient=\"symmetric_ghost\"".to_string(),
+        "numerics.surface_repulsion=\"tangential\"".to_string(),
+    ];
+    load_scene_str(&base(), SceneFormat::Toml, "column_collapse.toml", &overrides)
+        .unwrap_or_else(|e| panic!("tangential with symmetric_ghost is valid: {e}"));
+}
+
+#[test]
 fn viscous_support_ratio_errors_name_their_key() {
     let key = "numerics.viscous_support_ratio";
     assert_names(&errors_with(&["numerics.viscous_support_ratio=5"]), key, "exceeds numerics.support_ratio");

@@ -2,7 +2,7 @@
 //! the viscous term and the pressure gradient summed in one neighbour pass.
 
 use super::Simulation;
-use crate::scene::{PressureGradient, ViscousSolver};
+use crate::scene::{PressureGradient, SurfaceRepulsion, ViscousSolver};
 use crate::stages::pressure_gradient;
 
 impl Simulation {
@@ -20,6 +20,7 @@ impl Simulation {
             columns: &self.fill_columns,
             weight_pa_m: [-density * g[0], -density * g[1]],
             compression_gain_per_pa: self.compression.map_or(0.0, |c| c.gradient_gain_per_pa),
+            tangential_surface_repulsion: self.scene.numerics.surface_repulsion == SurfaceRepulsion::Tangential,
         };
         let fill = form.reads_fill().then_some(&fill_view);
         let memory = (form == PressureGradient::Consistent).then(|| {

@@ -3,7 +3,7 @@
 
 use crate::scene::{
     CompressionCorrection, GhostPressure, NoiseControl, NumberDensityForm, ParticleShifting, RheologyKind, Scene,
-    ViscousOperator, ViscousSolver, WallMirror,
+    SurfaceRepulsion, ViscousOperator, ViscousSolver, WallMirror,
 };
 use crate::statistics::StageTime;
 
@@ -168,10 +168,15 @@ impl Stage {
             Stage::PressureGradient if rheology && solver == ViscousSolver::ExplicitCorrector => {
                 "pressure_gradient_and_viscous"
             }
-            Stage::PressureGradient if scene.numerics.compression_correction == CompressionCorrection::SelfWeight => {
-                "pressure_gradient_compression_corrected"
+            Stage::PressureGradient => {
+                let corrected = scene.numerics.compression_correction == CompressionCorrection::SelfWeight;
+                match (corrected, scene.numerics.surface_repulsion == SurfaceRepulsion::Tangential) {
+                    (false, false) => "pressure_gradient",
+                    (true, false) => "pressure_gradient_compression_corrected",
+                    (false, true) => "pressure_gradient_tangential_surface_repulsion",
+                    (true, true) => "pressure_gradient_compression_corrected_tangential_surface_repulsion",
+                }
             }
-            Stage::PressureGradient => "pressure_gradient",
             Stage::Integrate => "integrate",
             Stage::ParticleShifting => "particle_shifting",
             Stage::Outlets => "outlets",

@@ -11,8 +11,8 @@ mod validate;
 pub use load::{LoadedScene, SceneFormat, load_scene_file, load_scene_str, parse_override};
 pub use numerics::{
     CompressionCorrection, ConfiningPressure, GhostPressure, KernelShape, NumberDensityForm, Numerics,
-    ParticleShifting, PressureGradient, StrainRateGradient, ViscosityMean, ViscousOperator, ViscousSolver, WallMirror,
-    WallNoSlip,
+    ParticleShifting, PressureGradient, StrainRateGradient, SurfaceRepulsion, ViscosityMean, ViscousOperator,
+    ViscousSolver, WallMirror, WallNoSlip,
 };
 pub use validate::{SceneError, SceneErrors};
 

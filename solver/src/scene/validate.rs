@@ -294,6 +294,15 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
             }
         }
     }
+    if n.surface_repulsion == crate::scene::SurfaceRepulsion::Tangential
+        && n.pressure_gradient != crate::scene::PressureGradient::SymmetricGhost
+    {
+        c.fail(
+            "numerics.surface_repulsion",
+            "tangential drops the normal component of the repulsive part where the ghosts' pressures hold the \
+             surface row; it needs numerics.pressure_gradient = \"symmetric_ghost\"",
+        );
+    }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);
     c.range("guards.max_mach", scene.guards.max_mach, 0.0, 10.0, true, false);
     c.range("guards.max_compression", scene.guards.max_compression, 0.0, 1.0, true, true);

@@ -29,6 +29,9 @@ pub struct Fill<'a> {
     /// K / (ρ c0²), 1/Pa: the linear part is scaled by 1 − this × p_i
     /// (`numerics.compression_correction`; 0 without it).
     pub compression_gain_per_pa: f64,
+    /// `symmetric_ghost` only: at the particles that own a column the repulsive part
+    /// keeps its component along the surface alone (`numerics.surface_repulsion`).
+    pub tangential_surface_repulsion: bool,
 }
 
 /// u ← u − Δt ∇p / ρ for material particles `0..velocity.len()`.
@@ -94,12 +97,22 @@ struct GradientSums {
     moment: [f64; 3],
     min_pressure: f64,
     reference: Option<[f64; 2]>,
+    /// The outward normal whose component the repulsive part drops (a surface particle
+    /// with `tangential_surface_repulsion`), else None.
+    dropped_normal: Option<[f64; 2]>,
 }
 
 impl GradientSums {
     #[inline(always)]
     fn new(own_pressure: f64, reference: Option<[f64; 2]>) -> Self {
-        Self { weighted: [0.0; 2], direction: [0.0; 2], moment: [0.0; 3], min_pressure: own_pressure, reference }
+        Self {
+            weighted: [0.0; 2],
+            direction: [0.0; 2],
+            moment: [0.0; 3],
+            min_pressure: own_pressure,
+            reference,
+            dropped_normal: None,
+        }
     }
 
     /// Adds the surface points (p = 0) of particle i and of its material neighbours
@@ -143,6 +156,9 @@ impl GradientSums {
     fn add_fill(&mut self, ctx: &StageContext, fill: &Fill, position: &[[f64; 2]], i: usize, form: PressureGradient) {
         let kernel = ctx.kernel();
         let ghosts = form == PressureGradient::SymmetricGhost;
+        if ghosts && fill.tangential_surface_repulsion && fill.columns[i].count > 0 {
+            self.dropped_normal = Some(fill.columns[i].normal);
+        }
         for_each_fill_point(ctx, position, fill.columns, fill.weight_pa_m, i, |v, ghost| {
             let r2 = v[0] * v[0] + v[1] * v[1];
             let w = kernel.weight(r2.sqrt());
@@ -159,6 +175,20 @@ impl GradientSums {
                 }
             }
         });
+    }
+
+    /// Σ w r/r² as the repulsive part of the filled forms reads it: without its component
+    /// along `dropped_normal` where there is one.
+    #[inline(always)]
+    fn repulsion_direction(&self) -> [f64; 2] {
+        let d = self.direction;
+        match self.dropped_normal {
+            Some(n) => {
+                let along = d[0] * n[0] + d[1] * n[1];
+                [d[0] - along * n[0], d[1] - along * n[1]]
+            }
+            None => d,
+        }
     }
 
     /// ∇p (Pa/m) of the `consistent` form's linear part, the memory of the next step.
@@ -205,6 +235,7 @@ impl GradientSums {
                 let linear = [w[0] - p * d[0], w[1] - p * d[1]];
                 match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
                     Some(g) => {
+                        let d = self.repulsion_direction();
                         // The compression correction: 1 − K ε_i (1 without it).
                         let s = 1.0 - gain * p;
                         [s * g[0] + 2.0 * p * d[0], s * g[1] + 2.0 * p * d[1]]

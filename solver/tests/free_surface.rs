@@ -224,14 +224,14 @@ fn ghost_pressures_with_the_compression_correction_meet_the_bounds_at_rest() {
 /// The tangential surface repulsion (`numerics.surface_repulsion = "tangential"`,
 /// docs/method.md §3.11) on the ghosts with the compression correction keeps the layer at
 /// rest within the issue's bounds at the incline's settings (criterion 1, H/l = 10 and
-/// 20, c0 = 10 m/s). On a lattice at rest the normal component it drops is only the
-/// graded lattice's O(ε) part, so the layer is the ghosts' with the correction to within
-/// that. Reference: hydrostatics, p = ρ g (H − y). Measured: H/l = 10: 1.05 %, top layer
-/// +0.0003 ρ g l, bed 0.47 %, rise −0.015 l; H/l = 20: 1.974 %, −0.004 ρ g l, 0.17 %,
-/// −0.026 l (without it 1.08 % and 1.986 %). At c0 = 5 m/s, where the same scheme meets
-/// the incline's velocity bound, the layer settles by 0.10 l at H/l = 20 (ε four times
-/// larger) and misses the fixed-surface reference (docs/accuracy.md, "The surface row's
-/// repulsion").
+/// 20, c0 = 10 m/s): on the lattice at rest the normal component of Σ w r/r² it stops
+/// reading is only the graded lattice's O(ε) part. With it the same scheme meets the
+/// incline's half of criterion 1 too
+/// (`tests/physics.rs::tangential_surface_repulsion_converges_the_ghosts_on_the_incline`).
+/// Reference: hydrostatics, p = ρ g (H − y). Measured: H/l = 10: 1.07 %, top layer
+/// +0.0001 ρ g l, bed 0.47 %, rise −0.015 l; H/l = 20: 1.980 %, −0.004 ρ g l, 0.17 %,
+/// −0.026 l (without it 1.08 % and 1.986 %). The margin at H/l = 20 is small; the run is
+/// deterministic.
 #[test]
 fn tangential_surface_repulsion_keeps_the_layer_at_rest() {
     let mut scheme = FREE_SURFACE_SCHEME.to_vec();

@@ -209,12 +209,12 @@ fn compression_correction_takes_the_floor_out_of_the_pressure_slope() {
 }
 
 /// The tangential surface repulsion (`numerics.surface_repulsion = "tangential"`,
-/// docs/method.md §3.11) takes the sheared surface row's sink out of the ghost pressures:
-/// with the compression correction their velocity error converges to criterion 1's
-/// bound. Reference: the analytic profile of docs/method.md §8 and hydrostatics. Bound:
-/// criterion 1's, velocity L2 ≤ 1 % and pressure slope ≤ 1 % at H/l = 25, at c0 = 5 m/s
-/// (at the incline's 10 m/s it reaches 1.34 %: docs/accuracy.md, "The surface row's
-/// repulsion"). Without it the ghosts stall at 1.65 % here. Measured 0.87 % and 0.20 %.
+/// docs/method.md §3.11) stops the sheared surface row from sinking into the layer under
+/// the ghost pressures: with the compression correction their velocity error converges
+/// to criterion 1's bound at the incline's own settings. Reference: the analytic profile
+/// of docs/method.md §8 and hydrostatics. Bound: criterion 1's, velocity L2 ≤ 1 % and
+/// pressure slope ≤ 1 % at H/l = 25, c0 = 10 m/s. Without it the ghosts stall at 2.0 %
+/// here (docs/accuracy.md, "The surface row's repulsion"). Measured MEASURED.
 #[test]
 fn tangential_surface_repulsion_converges_the_ghosts_on_the_incline() {
     let times: Vec<String> = (0..=50).map(|k| format!("{:.2}", 5.0 + 0.02 * k as f64)).collect();
@@ -225,13 +225,9 @@ fn tangential_surface_repulsion_converges_the_ghosts_on_the_incline() {
         "numerics.compression_correction=\"self_weight\"",
         "numerics.surface_repulsion=\"tangential\"",
         "numerics.particle_spacing_m=0.00116",
-        "numerics.sound_speed_m_s=5",
     ]);
-    let e = incline_profile_errors("incline-ghost-tangential-25-c0-5", 24.5, 6.0, &times, &extra);
-    println!(
-        "H/l = 25, c0 = 5 m/s, tangential: velocity L2 {:.4}, pressure slope {:.4}",
-        e.velocity_l2, e.pressure_slope
-    );
+    let e = incline_profile_errors("incline-ghost-tangential-25", 24.5, 6.0, &times, &extra);
+    println!("H/l = 25, tangential: velocity L2 {:.4}, pressure slope {:.4}", e.velocity_l2, e.pressure_slope);
     assert!(e.velocity_l2 < 0.01, "velocity L2 error {:.3} % at H/l = 25", 100.0 * e.velocity_l2);
     assert!(e.pressure_slope < 0.01, "pressure-slope error {:.3} % at H/l = 25", 100.0 * e.pressure_slope);
 }

@@ -124,11 +124,14 @@ pub struct Numerics {
     /// 1 / (1 + C_v ε), ε = p / (ρ c0²) (`stages/compression.rs`, docs/method.md §3.10).
     #[serde(default, skip_serializing_if = "is_default")]
     pub compression_correction: CompressionCorrection,
-    /// The repulsive part 2 p_i Σ w r/r² of the `symmetric_ghost` gradient at the outer
-    /// surface layer (the particles that own a fill column): `full` (as in the bulk) or
-    /// `tangential`, its component along the column's outward normal dropped (the ghosts
-    /// above move with their owner's row while the rows below slide past it, so in shear
-    /// that component pushes the surface row into the layer; docs/method.md §3.11).
+    /// How the `symmetric_ghost` gradient reads a surface particle's own pressure (the
+    /// particles that own a fill column), through Σ w r/r² in the repulsive part
+    /// 2 p_i Σ w r/r² and in the linear part's −p_i Σ w r/r²: `full` (as in the bulk) or
+    /// `tangential`, the sum's component along the column's outward normal dropped in
+    /// both (the ghosts above move with their owner's row while the rows below slide past
+    /// it, so in shear that component pushes the surface row into the layer; along the
+    /// normal the neighbours' pressures, ghosts included, hold the row; docs/method.md
+    /// §3.11).
     #[serde(default, skip_serializing_if = "is_default")]
     pub surface_repulsion: SurfaceRepulsion,
 }
@@ -140,8 +143,7 @@ pub enum SurfaceRepulsion {
     /// Both components, as in the bulk.
     #[default]
     Full,
-    /// The component along the surface only; the linear part, which reads the ghosts'
-    /// pressures, holds the surface row along its normal.
+    /// The component along the surface only, in both parts.
     Tangential,
 }
 

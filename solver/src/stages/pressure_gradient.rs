@@ -29,8 +29,9 @@ pub struct Fill<'a> {
     /// K / (ρ c0²), 1/Pa: the linear part is scaled by 1 − this × p_i
     /// (`numerics.compression_correction`; 0 without it).
     pub compression_gain_per_pa: f64,
-    /// `symmetric_ghost` only: at the particles that own a column the repulsive part
-    /// keeps its component along the surface alone (`numerics.surface_repulsion`).
+    /// `symmetric_ghost` only: at the particles that own a column the particle's own
+    /// pressure enters the gradient along the surface alone, in the linear part's
+    /// −p_i Σ w r/r² as in the repulsive part (`numerics.surface_repulsion`).
     pub tangential_surface_repulsion: bool,
 }
 
@@ -97,8 +98,8 @@ struct GradientSums {
     moment: [f64; 3],
     min_pressure: f64,
     reference: Option<[f64; 2]>,
-    /// The outward normal whose component the repulsive part drops (a surface particle
-    /// with `tangential_surface_repulsion`), else None.
+    /// The outward normal along which the particle's own pressure is not read (a surface
+    /// particle with `tangential_surface_repulsion`), else None.
     dropped_normal: Option<[f64; 2]>,
 }
 
@@ -177,10 +178,10 @@ impl GradientSums {
         });
     }
 
-    /// Σ w r/r² as the repulsive part of the filled forms reads it: without its component
-    /// along `dropped_normal` where there is one.
+    /// Σ w r/r² as the filled forms multiply the particle's own pressure by it: without
+    /// its component along `dropped_normal` where there is one.
     #[inline(always)]
-    fn repulsion_direction(&self) -> [f64; 2] {
+    fn surface_direction(&self) -> [f64; 2] {
         let d = self.direction;
         match self.dropped_normal {
             Some(n) => {
@@ -232,10 +233,14 @@ impl GradientSums {
             PressureGradient::Symmetric => [w[0] + own_pressure * d[0], w[1] + own_pressure * d[1]],
             PressureGradient::SymmetricFilled | PressureGradient::SymmetricGhost => {
                 let p = own_pressure;
-                let linear = [w[0] - p * d[0], w[1] - p * d[1]];
+                // Both parts read the particle's own pressure through Σ w r/r²; at a
+                // surface particle with `tangential_surface_repulsion` only along the
+                // surface, so along the normal the neighbours' pressures alone hold it.
+                let ds = self.surface_direction();
+                let linear = [w[0] - p * ds[0], w[1] - p * ds[1]];
                 match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
                     Some(g) => {
-                        let d = self.repulsion_direction();
+                        let d = ds;
                         // The compression correction: 1 − K ε_i (1 without it).
                         let s = 1.0 - gain * p;
                         [s * g[0] + 2.0 * p * d[0], s * g[1] + 2.0 * p * d[1]]

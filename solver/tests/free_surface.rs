@@ -209,16 +209,7 @@ fn ghost_pressures_with_the_compression_correction_meet_the_bounds_at_rest() {
     let mut scheme = FREE_SURFACE_SCHEME.to_vec();
     scheme[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
     scheme.push("numerics.compression_correction=\"self_weight\"");
-    let scheme = &scheme;
-    std::thread::scope(|s| {
-        for l in [0.0029, 0.00145] {
-            s.spawn(move || {
-                let e = filled_layer_errors(l, scheme);
-                println!("ghosts with the compression correction, l = {l}: {e:?}");
-                assert_at_rest_within(l, &e, 0.02);
-            });
-        }
-    });
+    assert_at_rest_at_both_spacings("ghosts with the compression correction", &scheme);
 }
 
 /// The tangential surface repulsion (`numerics.surface_repulsion = "tangential"`,
@@ -237,12 +228,17 @@ fn tangential_surface_repulsion_keeps_the_layer_at_rest() {
     let mut scheme = FREE_SURFACE_SCHEME.to_vec();
     scheme[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
     scheme.extend(["numerics.compression_correction=\"self_weight\"", "numerics.surface_repulsion=\"tangential\""]);
-    let scheme = &scheme;
+    assert_at_rest_at_both_spacings("tangential surface repulsion", &scheme);
+}
+
+/// The layer at rest of `scheme` at H/l = 10 and 20, run side by side, held to the
+/// issue's bounds (2 % under the top layer).
+fn assert_at_rest_at_both_spacings(label: &str, scheme: &[&str]) {
     std::thread::scope(|s| {
         for l in [0.0029, 0.00145] {
             s.spawn(move || {
                 let e = filled_layer_errors(l, scheme);
-                println!("tangential surface repulsion, l = {l}: {e:?}");
+                println!("{label}, l = {l}: {e:?}");
                 assert_at_rest_within(l, &e, 0.02);
             });
         }

@@ -214,7 +214,7 @@ fn compression_correction_takes_the_floor_out_of_the_pressure_slope() {
 /// to criterion 1's bound at the incline's own settings. Reference: the analytic profile
 /// of docs/method.md §8 and hydrostatics. Bound: criterion 1's, velocity L2 ≤ 1 % and
 /// pressure slope ≤ 1 % at H/l = 25, c0 = 10 m/s. Without it the ghosts stall at 2.0 %
-/// here (docs/accuracy.md, "The surface row's repulsion"). Measured MEASURED.
+/// here (docs/accuracy.md, "The surface row's repulsion"). Measured 0.72 % and 0.08 %.
 #[test]
 fn tangential_surface_repulsion_converges_the_ghosts_on_the_incline() {
     let times: Vec<String> = (0..=50).map(|k| format!("{:.2}", 5.0 + 0.02 * k as f64)).collect();

@@ -299,8 +299,8 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
     {
         c.fail(
             "numerics.surface_repulsion",
-            "tangential drops the normal component of the repulsive part where the ghosts' pressures hold the \
-             surface row; it needs numerics.pressure_gradient = \"symmetric_ghost\"",
+            "tangential lets the fill's ghost pressures hold the surface row along its normal; it needs \
+             numerics.pressure_gradient = \"symmetric_ghost\"",
         );
     }
     c.range("time.end_s", scene.time.end_s, 0.0, 1e5, true, false);

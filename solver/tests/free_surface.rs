@@ -216,8 +216,8 @@ fn ghost_pressures_with_the_compression_correction_meet_the_bounds_at_rest() {
 /// docs/method.md §3.11) on the ghosts with the compression correction keeps the layer at
 /// rest within the bounds at the incline's settings (criterion 1, H/l = 10 and
 /// 20, c0 = 10 m/s): on the lattice at rest the normal component of Σ w r/r² it stops
-/// reading is only the graded lattice's O(ε) part. With it the same scheme meets the
-/// incline's half of criterion 1 too
+/// reading is only the graded lattice's O(ε) part. On the incline the same scheme's
+/// velocity error at H/l = 25 is 0.72–1.80 % by realization
 /// (`tests/physics.rs::tangential_surface_repulsion_converges_the_ghosts_on_the_incline`).
 /// Reference: hydrostatics, p = ρ g (H − y). Measured: H/l = 10: 1.07 %, top layer
 /// +0.0001 ρ g l, bed 0.47 %, rise −0.015 l; H/l = 20: 1.980 %, −0.004 ρ g l, 0.17 %,

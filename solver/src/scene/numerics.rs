@@ -136,7 +136,7 @@ pub struct Numerics {
     pub surface_repulsion: SurfaceRepulsion,
 }
 
-/// What the `symmetric_ghost` gradient's repulsive part keeps at the outer surface layer.
+/// How the `symmetric_ghost` gradient reads the own pressure of a particle of the outer surface layer.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum SurfaceRepulsion {

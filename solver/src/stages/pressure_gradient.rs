@@ -240,10 +240,9 @@ impl GradientSums {
                 let linear = [w[0] - p * ds[0], w[1] - p * ds[1]];
                 match try_corrected(linear, self.moment, gradient_coefficient, CONSISTENT_MIN_EIGENVALUE) {
                     Some(g) => {
-                        let d = ds;
                         // The compression correction: 1 − K ε_i (1 without it).
                         let s = 1.0 - gain * p;
-                        [s * g[0] + 2.0 * p * d[0], s * g[1] + 2.0 * p * d[1]]
+                        [s * g[0] + 2.0 * p * ds[0], s * g[1] + 2.0 * p * ds[1]]
                     }
                     None => [w[0] + p * d[0], w[1] + p * d[1]],
                 }

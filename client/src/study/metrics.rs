@@ -52,12 +52,26 @@ pub(crate) fn col(h: &[String], name: &str) -> Option<usize> {
     h.iter().position(|c| c == name)
 }
 
+impl Reference {
+    /// The probes this reference reads from every run, given the study's `probe` (the
+    /// first is the one `probe` names; without it, the reference's default).
+    pub fn probes_read(self, probe: Option<&str>) -> Vec<&str> {
+        match self {
+            Reference::InclineAnalytic => vec![probe.unwrap_or("profile")],
+            Reference::Finest | Reference::ScalingLaw => vec![probe.unwrap_or("surface")],
+            Reference::Disturbance => vec![probe.unwrap_or("disturbance")],
+            Reference::DamBreak => vec!["front", "energy", "compression"],
+        }
+    }
+}
+
 /// Measures the figures a reference needs from a finished run's probes.
 pub fn measure(reference: Reference, probe: Option<&str>, scene: &Scene, dir: &Path) -> Vec<(String, f64)> {
+    let read = reference.probes_read(probe)[0];
     match reference {
-        Reference::InclineAnalytic => incline(scene, dir, probe.unwrap_or("profile")),
-        Reference::Finest | Reference::ScalingLaw => collapse(scene, dir, probe.unwrap_or("surface")),
-        Reference::Disturbance => disturbance(dir, probe.unwrap_or("disturbance")),
+        Reference::InclineAnalytic => incline(scene, dir, read),
+        Reference::Finest | Reference::ScalingLaw => collapse(scene, dir, read),
+        Reference::Disturbance => disturbance(dir, read),
         Reference::DamBreak => super::dam_break::measure(scene, dir),
     }
 }

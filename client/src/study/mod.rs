@@ -7,7 +7,7 @@ pub(crate) mod plot;
 mod report;
 
 use grainflow_solver::run::{CancelFlag, RunOptions, Silent, run};
-use grainflow_solver::scene::{load_scene_file, toml_to_json_value};
+use grainflow_solver::scene::{Scene, load_scene_file, toml_to_json_value};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -123,58 +123,74 @@ fn value_text(v: &serde_json::Value) -> String {
     }
 }
 
-pub fn study(path: &Path, out: &Path) -> ExitCode {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: cannot read {}: {e}", path.display());
-            return ExitCode::from(2);
-        }
-    };
-    let study: Study =
-        match toml_to_json_value(&text).and_then(|v| serde_json::from_value(v).map_err(|e| e.to_string())) {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("{}: error: {e}", path.display());
-                return ExitCode::from(2);
+/// One run of a study: its varied settings as `--set` text and its scene, checked.
+pub struct PlannedRun {
+    pub settings: Vec<(String, String)>,
+    pub scene: Scene,
+}
+
+/// Reads a study file and checks, before anything runs, every run's scene (the study's
+/// `set` and the run's point of the grid applied to the base scene) and that each scene
+/// has the probes the reference reads: a bad value in the last run of a long study is
+/// reported at once, not after hours of the runs before it.
+pub fn plan(path: &Path) -> Result<(Study, Vec<PlannedRun>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let study: Study = toml_to_json_value(&text)
+        .and_then(|v| serde_json::from_value(v).map_err(|e| e.to_string()))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let points = grid(&study.vary).map_err(|e| format!("{}: {e}", path.display()))?;
+    let scene_path = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
+    let mut runs = Vec::with_capacity(points.len());
+    for (k, point) in points.iter().enumerate() {
+        let settings: Vec<(String, String)> = point.iter().map(|(key, v)| (key.clone(), value_text(v))).collect();
+        let described = settings.iter().map(|(a, b)| format!("{a}={b}")).collect::<Vec<_>>().join(" ");
+        let mut overrides = study.set.clone();
+        overrides.extend(settings.iter().map(|(key, v)| format!("{key}={v}")));
+        let scene = load_scene_file(&scene_path, &overrides)
+            .map_err(|e| format!("{}: run {k} ({described}): scene rejected:\n{e}", path.display()))?
+            .scene;
+        for name in study.reference.probes_read(study.probe.as_deref()) {
+            if !scene.probes.iter().any(|p| p.name == name) {
+                let names: Vec<&str> = scene.probes.iter().map(|p| p.name.as_str()).collect();
+                return Err(format!(
+                    "{}: run {k} ({described}): reference {:?} reads probe `{name}`, which the scene does not have (its probes: {})",
+                    path.display(),
+                    study.reference,
+                    if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                ));
             }
-        };
-    let points = match grid(&study.vary) {
+        }
+        runs.push(PlannedRun { settings, scene });
+    }
+    Ok((study, runs))
+}
+
+pub fn study(path: &Path, out: &Path) -> ExitCode {
+    let (study, runs) = match plan(path) {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("{}: error: {e}", path.display());
+            eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
-    let scene_path = path.parent().unwrap_or(Path::new(".")).join(&study.scene);
     let runs_dir = out.join("runs");
     if let Err(e) = std::fs::create_dir_all(&runs_dir) {
         eprintln!("error: cannot create {}: {e}", runs_dir.display());
         return ExitCode::from(1);
     }
     let mut records = Vec::new();
-    for (k, point) in points.iter().enumerate() {
-        let mut overrides = study.set.clone();
-        overrides.extend(point.iter().map(|(key, v)| format!("{key}={}", value_text(v))));
-        let loaded = match load_scene_file(&scene_path, &overrides) {
-            Ok(l) => l,
-            Err(e) => {
-                eprintln!("run {k}: scene rejected:\n{e}");
-                return ExitCode::from(2);
-            }
-        };
+    for (k, PlannedRun { settings, scene }) in runs.into_iter().enumerate() {
         let dir = runs_dir.join(format!("run_{k:02}"));
-        let settings: Vec<(String, String)> = point.iter().map(|(key, v)| (key.clone(), value_text(v))).collect();
         eprintln!("run {k}: {}", settings.iter().map(|(a, b)| format!("{a}={b}")).collect::<Vec<_>>().join(" "));
         let options = RunOptions { threads: study.threads, write_snapshots: false, ..Default::default() };
-        let manifest = match run(&loaded.scene, &dir, &options, &CancelFlag::default(), &mut Silent) {
+        let manifest = match run(&scene, &dir, &options, &CancelFlag::default(), &mut Silent) {
             Ok(m) => m,
             Err(e) => {
                 eprintln!("error: run {k}: {e}");
                 return ExitCode::from(1);
             }
         };
-        let figures = metrics::measure(study.reference, study.probe.as_deref(), &loaded.scene, &dir);
+        let figures = metrics::measure(study.reference, study.probe.as_deref(), &scene, &dir);
         eprintln!(
             "  {:?} in {:.1} s; {}",
             manifest.status,
@@ -183,7 +199,7 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
         );
         records.push(RunRecord {
             settings,
-            spacing_m: loaded.scene.numerics.particle_spacing_m,
+            spacing_m: scene.numerics.particle_spacing_m,
             particles: manifest.particles.material,
             steps: manifest.cost.steps,
             particle_steps: manifest.cost.particle_steps,
@@ -202,4 +218,63 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
     }
     println!("wrote {}/study.csv, study.md and plots", out.display());
     ExitCode::SUCCESS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plan;
+    use std::path::{Path, PathBuf};
+
+    fn repo() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    }
+
+    /// A study file in a scratch folder, its `scene` the periodic incline's absolute path.
+    fn scratch_study(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("grainflow-plan-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("study.toml");
+        let scene = repo().join("cases/incline_periodic.toml");
+        std::fs::write(&path, text.replace("SCENE", &scene.display().to_string())).unwrap();
+        path
+    }
+
+    #[test]
+    fn every_shipped_study_plans_all_its_runs() {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(repo().join("studies"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        assert!(files.len() >= 30, "the shipped studies were not found: {files:?}");
+        let failures: Vec<String> = files.iter().filter_map(|f| plan(f).err()).collect();
+        assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+        let (_, runs) = plan(&repo().join("studies/incline_surface_repulsion_long.toml")).unwrap();
+        let times = &runs[0].scene.probes[1].times_s;
+        assert_eq!((times.len(), times[0], times[250]), (251, 5.0, 10.0), "the joined lines of the times");
+    }
+
+    #[test]
+    fn a_bad_value_in_the_last_run_is_reported_before_any_run() {
+        let path = scratch_study(
+            "bad-last",
+            "name = \"s\"\nscene = \"SCENE\"\nreference = \"incline_analytic\"\nprobe = \"profile_late\"\n\
+             [[vary]]\nkey = \"numerics.particle_spacing_m\"\nvalues = [0.0029, 0.00145, -0.001]\n",
+        );
+        let e = plan(&path).err().expect("the third run's spacing is negative");
+        assert!(e.contains("run 2 (numerics.particle_spacing_m=-0.001)"), "{e}");
+        assert!(e.contains("particle_spacing_m"), "names the field: {e}");
+    }
+
+    #[test]
+    fn a_probe_the_reference_reads_must_be_in_the_scene() {
+        let path = scratch_study(
+            "no-probe",
+            "name = \"s\"\nscene = \"SCENE\"\nreference = \"incline_analytic\"\nprobe = \"profile_lat\"\n\
+             [[vary]]\nkey = \"numerics.particle_spacing_m\"\nvalues = [0.0029]\n",
+        );
+        let e = plan(&path).err().expect("the scene has no probe profile_lat");
+        assert!(e.contains("probe `profile_lat`") && e.contains("profile_late"), "{e}");
+    }
 }

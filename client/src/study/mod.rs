@@ -229,13 +229,19 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
     }
 
-    /// A study file in a scratch folder, its `scene` the periodic incline's absolute path.
-    fn scratch_study(name: &str, text: &str) -> PathBuf {
+    /// A study of the periodic incline (by its absolute path) in a scratch folder, its
+    /// reference reading `probe`, over the spacings `spacings_m`.
+    fn scratch_study(name: &str, probe: &str, spacings_m: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("grainflow-plan-{}-{name}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("study.toml");
         let scene = repo().join("cases/incline_periodic.toml");
-        std::fs::write(&path, text.replace("SCENE", &scene.display().to_string())).unwrap();
+        let text = format!(
+            "name = \"s\"\nscene = \"{}\"\nreference = \"incline_analytic\"\nprobe = \"{probe}\"\n\
+             [[vary]]\nkey = \"numerics.particle_spacing_m\"\nvalues = {spacings_m}\n",
+            scene.display()
+        );
+        std::fs::write(&path, text).unwrap();
         path
     }
 
@@ -257,23 +263,16 @@ mod tests {
 
     #[test]
     fn a_bad_value_in_the_last_run_is_reported_before_any_run() {
-        let path = scratch_study(
-            "bad-last",
-            "name = \"s\"\nscene = \"SCENE\"\nreference = \"incline_analytic\"\nprobe = \"profile_late\"\n\
-             [[vary]]\nkey = \"numerics.particle_spacing_m\"\nvalues = [0.0029, 0.00145, -0.001]\n",
-        );
+        let path = scratch_study("bad-last", "profile_late", "[0.0029, 0.00145, -0.001]");
         let e = plan(&path).err().expect("the third run's spacing is negative");
-        assert!(e.contains("run 2 (numerics.particle_spacing_m=-0.001)"), "{e}");
-        assert!(e.contains("particle_spacing_m"), "names the field: {e}");
+        let (run, why) = e.split_once("scene rejected").expect("the scene's own error");
+        assert!(run.contains("run 2 (numerics.particle_spacing_m=-0.001)"), "names the run: {e}");
+        assert!(why.contains("particle_spacing_m"), "names the field: {e}");
     }
 
     #[test]
     fn a_probe_the_reference_reads_must_be_in_the_scene() {
-        let path = scratch_study(
-            "no-probe",
-            "name = \"s\"\nscene = \"SCENE\"\nreference = \"incline_analytic\"\nprobe = \"profile_lat\"\n\
-             [[vary]]\nkey = \"numerics.particle_spacing_m\"\nvalues = [0.0029]\n",
-        );
+        let path = scratch_study("no-probe", "profile_lat", "[0.0029]");
         let e = plan(&path).err().expect("the scene has no probe profile_lat");
         assert!(e.contains("probe `profile_lat`") && e.contains("profile_late"), "{e}");
     }

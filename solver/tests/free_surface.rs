@@ -231,6 +231,28 @@ fn tangential_surface_repulsion_keeps_the_layer_at_rest() {
     assert_at_rest_at_both_spacings("tangential surface repulsion", &scheme);
 }
 
+/// The Fickian shifting (`numerics.particle_shifting = "fickian"`, docs/method.md's
+/// shifting with the free-surface correction) on the scheme of the test above, which keeps
+/// the sheared surface rows of the incline even and its layer steady to 16 s
+/// (docs/accuracy.md, "The Fickian shifting keeps the rows even"), keeps the layer at
+/// rest within the bounds too: its step is proportional to the particle's speed,
+/// which on a layer at rest is the lattice's settling only. Reference: hydrostatics,
+/// p = ρ g (H − y). Measured: H/l = 10: 1.07 %, top layer +0.0001 ρ g l, bed 0.47 %,
+/// rise −0.015 l; H/l = 20: 1.980 %, −0.004 ρ g l, 0.17 %, −0.026 l, the figures without
+/// the shifting to the fifth digit. The margin at H/l = 20 is small; the run is
+/// deterministic.
+#[test]
+fn fickian_shifting_keeps_the_layer_at_rest() {
+    let mut scheme = FREE_SURFACE_SCHEME.to_vec();
+    scheme[1] = "numerics.pressure_gradient=\"symmetric_ghost\"";
+    scheme.extend([
+        "numerics.compression_correction=\"self_weight\"",
+        "numerics.surface_repulsion=\"tangential\"",
+        "numerics.particle_shifting=\"fickian\"",
+    ]);
+    assert_at_rest_at_both_spacings("tangential surface repulsion and Fickian shifting", &scheme);
+}
+
 /// The layer at rest of `scheme` at H/l = 10 and 20, run side by side, held to the
 /// issue's bounds (2 % under the top layer).
 fn assert_at_rest_at_both_spacings(label: &str, scheme: &[&str]) {

@@ -26,6 +26,22 @@ pub struct ProbeRecorder {
     pub last: Vec<f64>,
     /// `compression`: the largest (n*/n0 − 1, |n/n0 − 1|) of the steps since the last sample.
     interval_compression: (f64, f64),
+    /// `profile` with `average_s`: the window being accumulated.
+    window: ProfileWindow,
+}
+
+/// The values of one profile bin: particle count, then the means of u, v, |u| (m/s),
+/// p (Pa) and, with a rheology, μ, τ (Pa) and I.
+type BinValues = [f64; 8];
+
+/// A profile's time average in the making: per bin, Σ weight × values and Σ weight over
+/// the steps the bin held particles, with the window's covered duration (s) and the time
+/// of the last step added (s).
+#[derive(Default)]
+struct ProfileWindow {
+    bins: std::collections::BTreeMap<i64, (BinValues, f64)>,
+    covered_s: f64,
+    last_s: Option<f64>,
 }
 
 /// Times the probe needs the run to land on exactly.
@@ -47,6 +63,7 @@ impl ProbeRecorder {
             kind_name: kind_name.unwrap_or_default(),
             last: Vec::new(),
             interval_compression: (0.0, 0.0),
+            window: ProfileWindow::default(),
             interval_s: probe.interval_s.unwrap_or(sim.scene.time.end_s / 200.0),
             probe: times,
             rows: header,
@@ -96,11 +113,37 @@ impl ProbeRecorder {
             }
             return false;
         }
+        if let (ProbeKind::Profile, Some(average_s)) = (self.probe.kind, self.probe.average_s) {
+            self.accumulate_window(sim, average_s);
+        }
         while self.next_time_index < self.probe.times_s.len() && t + eps >= self.probe.times_s[self.next_time_index] {
             self.sample(sim);
             self.next_time_index += 1;
         }
         false
+    }
+
+    /// Adds this step's profile to the window of the next time, if the step ends inside
+    /// it, weighted by the part of the step since the last one (or the window's start)
+    /// that lies in the window.
+    fn accumulate_window(&mut self, sim: &Simulation, average_s: f64) {
+        let t = sim.state.time_s;
+        let Some(&until) = self.probe.times_s.get(self.next_time_index) else { return };
+        let start = until - average_s;
+        let from = self.window.last_s.map_or(start, |s| s.max(start));
+        self.window.last_s = Some(t);
+        let weight = t.min(until) - from;
+        if weight <= 0.0 {
+            return;
+        }
+        self.window.covered_s += weight;
+        for (b, values) in profile_bins(sim, &self.probe) {
+            let (sum, w) = self.window.bins.entry(b).or_insert(([0.0; 8], 0.0));
+            for (s, v) in sum.iter_mut().zip(values) {
+                *s += weight * v;
+            }
+            *w += weight;
+        }
     }
 
     fn sample(&mut self, sim: &Simulation) {
@@ -127,36 +170,30 @@ impl ProbeRecorder {
                 self.last = vec![t, sim.last_kinetic_energy_j_per_m, sim.gravity_work_j_per_m, max_speed];
             }
             ProbeKind::Profile => {
-                let x0 = self.probe.x_m.unwrap_or(0.0);
-                let half = self.probe.half_width_m.unwrap_or(l);
                 let bin = self.probe.bin_m.unwrap_or(l);
-                let period =
-                    sim.scene.physics.periodic_x.then(|| sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]);
-                let mut bins: std::collections::BTreeMap<i64, Vec<usize>> = Default::default();
-                for i in 0..material {
-                    let mut dx = st.position[i][0] - x0;
-                    if let Some(p) = period {
-                        dx -= p * (dx / p).round();
-                    }
-                    if dx.abs() <= half {
-                        bins.entry((st.position[i][1] / bin).floor() as i64).or_default().push(i);
-                    }
-                }
                 let has_mu = !st.friction.is_empty();
-                for (b, members) in bins {
-                    let n = members.len() as f64;
-                    let mean = |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
-                    let u = mean(&|i| st.velocity[i][0]);
-                    let v = mean(&|i| st.velocity[i][1]);
-                    let speed = mean(&|i| st.velocity[i][0].hypot(st.velocity[i][1]));
-                    let p = mean(&|i| st.pressure[i]);
+                let rows: Vec<(i64, BinValues)> = if self.probe.average_s.is_some() {
+                    // The window's mean: each bin's values over the steps it held
+                    // particles, its count over the whole window (0 where it was empty).
+                    let window = std::mem::take(&mut self.window);
+                    let covered = window.covered_s;
+                    window
+                        .bins
+                        .into_iter()
+                        .map(|(b, (sum, w))| {
+                            let mut values = sum.map(|s| s / w);
+                            values[0] = sum[0] / covered;
+                            (b, values)
+                        })
+                        .collect()
+                } else {
+                    profile_bins(sim, &self.probe)
+                };
+                for (b, v) in rows {
                     let y = (b as f64 + 0.5) * bin;
-                    let _ = write!(out, "{t},{y},{},{u},{v},{speed},{p}", members.len());
+                    let _ = write!(out, "{t},{y},{},{},{},{},{}", v[0], v[1], v[2], v[3], v[4]);
                     if has_mu {
-                        let mu = mean(&|i| st.friction[i]);
-                        let tau = mean(&|i| st.viscosity[i] * st.strain_rate[i]);
-                        let inertial = mean(&|i| st.inertial_number[i]);
-                        let _ = write!(out, ",{mu},{tau},{inertial}");
+                        let _ = write!(out, ",{},{},{}", v[5], v[6], v[7]);
                     }
                     out.push('\n');
                 }
@@ -241,6 +278,47 @@ impl ProbeRecorder {
         std::fs::write(&path, &self.rows)?;
         Ok(path)
     }
+}
+
+/// The profile of `probe` at this step: per bin of y (index b, the bin [b, b + 1) × bin_m)
+/// of the material particles within half_width_m of x_m (periodic in x where the scene
+/// is), the count and the bin's means.
+fn profile_bins(sim: &Simulation, probe: &Probe) -> Vec<(i64, BinValues)> {
+    let st = &sim.state;
+    let l = st.spacing_m;
+    let x0 = probe.x_m.unwrap_or(0.0);
+    let half = probe.half_width_m.unwrap_or(l);
+    let bin = probe.bin_m.unwrap_or(l);
+    let period = sim.scene.physics.periodic_x.then(|| sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]);
+    let mut bins: std::collections::BTreeMap<i64, Vec<usize>> = Default::default();
+    for i in 0..st.material_count {
+        let mut dx = st.position[i][0] - x0;
+        if let Some(p) = period {
+            dx -= p * (dx / p).round();
+        }
+        if dx.abs() <= half {
+            bins.entry((st.position[i][1] / bin).floor() as i64).or_default().push(i);
+        }
+    }
+    let has_mu = !st.friction.is_empty();
+    bins.into_iter()
+        .map(|(b, members)| {
+            let n = members.len() as f64;
+            let mean = |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
+            let mut v = [0.0; 8];
+            v[0] = n;
+            v[1] = mean(&|i| st.velocity[i][0]);
+            v[2] = mean(&|i| st.velocity[i][1]);
+            v[3] = mean(&|i| st.velocity[i][0].hypot(st.velocity[i][1]));
+            v[4] = mean(&|i| st.pressure[i]);
+            if has_mu {
+                v[5] = mean(&|i| st.friction[i]);
+                v[6] = mean(&|i| st.viscosity[i] * st.strain_rate[i]);
+                v[7] = mean(&|i| st.inertial_number[i]);
+            }
+            (b, v)
+        })
+        .collect()
 }
 
 fn header(kind: ProbeKind, sim: &Simulation) -> String {

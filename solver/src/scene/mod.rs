@@ -362,6 +362,13 @@ pub struct Probe {
     /// Sampling interval of time-series probes (`front`, `energy`), s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interval_s: Option<f64>,
+    /// `profile`: each row at a time t of `times_s` is the time average over the steps of
+    /// [t − average_s, t], each step's end-of-step profile weighted by its share of the
+    /// window, instead of the instant t (absent: the instant). A flow whose pressure
+    /// oscillates faster than the times are apart is otherwise read at arbitrary phases.
+    /// The windows may not overlap, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub average_s: Option<f64>,
     /// Bin size of profiles along the line, m (default l).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bin_m: Option<f64>,

@@ -434,6 +434,9 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         if let Some(v) = probe.half_width_m {
             c.positive(&format!("{p}.half_width_m"), v);
         }
+        if let Some(a) = probe.average_s {
+            check_average_window(&mut c, &p, probe, a);
+        }
         if let Some([a, b]) = probe.x_range_m
             && (b.is_nan() || b <= a)
         {
@@ -446,6 +449,37 @@ pub fn validate(scene: &Scene) -> Vec<SceneError> {
         check_geometry(&mut c, scene);
     }
     c.errors
+}
+
+/// A profile's averaging window: positive, after t = 0 and shorter than the gap between
+/// any two of its times, so that every row averages a window of its own.
+fn check_average_window(c: &mut Checker, p: &str, probe: &super::Probe, average_s: f64) {
+    let field = format!("{p}.average_s");
+    if probe.kind != ProbeKind::Profile {
+        c.fail(field, format!("only a profile probe averages over a window, not a {:?} probe", probe.kind));
+        return;
+    }
+    if !(average_s.is_finite() && average_s > 0.0) {
+        c.fail(field, format!("must be a positive number of seconds, got {average_s}"));
+        return;
+    }
+    let mut times = probe.times_s.clone();
+    times.sort_by(f64::total_cmp);
+    if let Some(&first) = times.first()
+        && average_s > first + 1e-12
+    {
+        c.fail(field, format!("{average_s} s reaches before t = 0 from the first time, {first} s"));
+        return;
+    }
+    if let Some((a, b)) = times.windows(2).map(|w| (w[0], w[1])).find(|(a, b)| average_s > b - a + 1e-12) {
+        c.fail(
+            field,
+            format!(
+                "{average_s} s is longer than the {} s between the times {a} s and {b} s: the windows would overlap",
+                b - a
+            ),
+        );
+    }
 }
 
 /// Names valid in a file name or key: letters, digits, '_' and '-'.

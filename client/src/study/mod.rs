@@ -129,6 +129,18 @@ pub struct PlannedRun {
     pub scene: Scene,
 }
 
+impl PlannedRun {
+    /// The varied settings as the run's messages name them: `key=value` pairs, space
+    /// separated.
+    pub fn described(&self) -> String {
+        describe(&self.settings)
+    }
+}
+
+fn describe(settings: &[(String, String)]) -> String {
+    settings.iter().map(|(a, b)| format!("{a}={b}")).collect::<Vec<_>>().join(" ")
+}
+
 /// Reads a study file and checks, before anything runs, every run's scene (the study's
 /// `set` and the run's point of the grid applied to the base scene) and that each scene
 /// has the probes the reference reads: a bad value in the last run of a long study is
@@ -143,7 +155,7 @@ pub fn plan(path: &Path) -> Result<(Study, Vec<PlannedRun>), String> {
     let mut runs = Vec::with_capacity(points.len());
     for (k, point) in points.iter().enumerate() {
         let settings: Vec<(String, String)> = point.iter().map(|(key, v)| (key.clone(), value_text(v))).collect();
-        let described = settings.iter().map(|(a, b)| format!("{a}={b}")).collect::<Vec<_>>().join(" ");
+        let described = describe(&settings);
         let mut overrides = study.set.clone();
         overrides.extend(settings.iter().map(|(key, v)| format!("{key}={v}")));
         let scene = load_scene_file(&scene_path, &overrides)
@@ -179,9 +191,10 @@ pub fn study(path: &Path, out: &Path) -> ExitCode {
         return ExitCode::from(1);
     }
     let mut records = Vec::new();
-    for (k, PlannedRun { settings, scene }) in runs.into_iter().enumerate() {
+    for (k, planned) in runs.into_iter().enumerate() {
         let dir = runs_dir.join(format!("run_{k:02}"));
-        eprintln!("run {k}: {}", settings.iter().map(|(a, b)| format!("{a}={b}")).collect::<Vec<_>>().join(" "));
+        eprintln!("run {k}: {}", planned.described());
+        let PlannedRun { settings, scene } = planned;
         let options = RunOptions { threads: study.threads, write_snapshots: false, ..Default::default() };
         let manifest = match run(&scene, &dir, &options, &CancelFlag::default(), &mut Silent) {
             Ok(m) => m,

@@ -472,11 +472,11 @@ fn check_average_window(c: &mut Checker, p: &str, probe: &super::Probe, average_
         return;
     }
     if let Some((a, b)) = times.windows(2).map(|w| (w[0], w[1])).find(|(a, b)| average_s > b - a + 1e-12) {
+        let gap = ((b - a) * 1e12).round() / 1e12;
         c.fail(
             field,
             format!(
-                "{average_s} s is longer than the {} s between the times {a} s and {b} s: the windows would overlap",
-                b - a
+                "{average_s} s is longer than the {gap} s between the times {a} s and {b} s: the windows would overlap"
             ),
         );
     }
